@@ -1,0 +1,48 @@
+"""The controller interface every way of driving the CAVs implements."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from typing import ClassVar, Sequence
+
+from v2i2v.sites.site import Route, Site
+from v2i2v.world import RoadUsers
+
+
+@dataclass(frozen=True)
+class Command:
+    """What the RSU tells one CAV to do for the next step(s)."""
+
+    accel_mps2: float  # longitudinal acceleration to apply [m/s^2]
+    lane_change: int = 0  # +1 towards the higher lane index (the median), -1 towards the kerb, 0 keep
+
+
+@dataclass
+class ControlContext:
+    """What a controller knows beside the road users it perceives."""
+
+    site: Site
+    step_length_s: float  # simulation step [s]
+    cav_routes: dict[str, Route] = field(default_factory=dict)  # planned route of each CAV (shared over V2I)
+
+
+class Controller(ABC):
+    """Decides the commands of the CAVs the RSU controls.
+
+    ``act`` receives the road users the deciding party perceives and the ids
+    of the CAVs under RSU control, and returns a command per controlled CAV.
+    A controller with ``takes_over = False`` leaves the CAVs to SUMO's own
+    driver model; the RSU then only observes.
+    """
+
+    name: ClassVar[str] = ""
+    takes_over: ClassVar[bool] = True
+
+    def reset(self, ctx: ControlContext) -> None:
+        """Start of a run: remember the context."""
+        self.ctx = ctx
+
+    @abstractmethod
+    def act(self, view: RoadUsers, controlled: Sequence[str]) -> dict[str, Command]:
+        """Commands for the ``controlled`` CAVs given the perceived road users ``view``."""
