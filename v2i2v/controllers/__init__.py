@@ -1,1 +1,36 @@
+"""Controllers: who drives the CAVs inside the RSU's service zone."""
 
+from __future__ import annotations
+
+from typing import Callable
+
+from v2i2v.controllers.base import Command, ControlContext, Controller
+
+
+def _rule() -> Controller:
+    from v2i2v.controllers.rule import RuleController
+
+    return RuleController()
+
+
+def _fcfs() -> Controller:
+    from v2i2v.controllers.fcfs import FCFSController
+
+    return FCFSController()
+
+
+CONTROLLERS: dict[str, Callable[[], Controller]] = {
+    "rule": _rule,
+    "rsu-fcfs": _fcfs,
+}
+"""Controller name -> factory."""
+
+
+def make_controller(name: str) -> Controller:
+    """A fresh controller by name; ValueError naming the known ones otherwise."""
+    if name not in CONTROLLERS:
+        raise ValueError(f"unknown controller {name!r} (controllers: {', '.join(CONTROLLERS)})")
+    return CONTROLLERS[name]()
+
+
+__all__ = ["CONTROLLERS", "Command", "ControlContext", "Controller", "make_controller"]

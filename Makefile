@@ -1,0 +1,29 @@
+# v2i2v: make demo (a short simulation), make test (the test suite), make nets, make bench
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: install test demo nets bench clean
+
+install: $(STAMP)
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install -q -e '.[dev]'
+	touch $(STAMP)
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q
+
+demo: $(STAMP)
+	$(BIN)/v2i2v simulate --site tokushima --controller rsu-fcfs --passages 30 --seed 0 --out runs/demo --overwrite
+
+nets: $(STAMP)
+	$(BIN)/python -m v2i2v.sites.build
+
+bench: $(STAMP)
+	$(BIN)/python -m v2i2v.bench
+
+clean:
+	rm -rf runs .pytest_cache

@@ -1,0 +1,133 @@
+"""The ``v2i2v`` command line (Typer)."""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from pathlib import Path
+from typing import Any, Optional
+
+import typer
+
+app = typer.Typer(add_completion=False, no_args_is_help=True,
+                  help="v2i2v: RSU-centric cooperative driving at intersections, on SUMO.")
+
+
+def fail(message: str) -> None:
+    """One-line error and a non-zero exit."""
+    typer.secho(f"error: {message}", fg=typer.colors.RED, err=True)
+    raise typer.Exit(code=2)
+
+
+def summary_table(summary: dict[str, Any], title: str):
+    from rich.table import Table
+
+    table = Table(title=title, show_header=True)
+    table.add_column("metric")
+    table.add_column("value", justify="right")
+    keys = ["passages", "conflict_rate", "passages_with_conflict", "collisions", "travel_time_mean_s",
+            "travel_time_std_s", "zone_time_mean_s", "stop_time_mean_s", "drac_mean", "drac_var",
+            "fallbacks", "aborted_passages", "sim_time_s", "wall_time_s"]
+    for k in keys:
+        if k in summary:
+            v = summary[k]
+            table.add_row(k, "-" if v is None else f"{v:.4g}" if isinstance(v, float) else str(v))
+    return table
+
+
+@app.command()
+def sites() -> None:
+    """List the bundled sites with their layout and RSU."""
+    from rich.console import Console
+    from rich.table import Table
+
+    from v2i2v.sites.site import bundled_sites, load_site
+
+    table = Table(title="v2i2v sites")
+    for col in ("site", "layout", "RSU (x, y) [m]", "radius [m]", "routes", "buildings", "scenarios"):
+        table.add_column(col)
+    for name in bundled_sites():
+        s = load_site(name).config
+        table.add_row(name, s.layout, f"({s.rsu.position[0]:.1f}, {s.rsu.position[1]:.1f})",
+                      f"{s.rsu.service_radius_m:g}", str(len(s.routes)), str(len(s.buildings)),
+                      ", ".join(s.scenarios) or "-")
+    Console().print(table)
+
+
+@app.command()
+def simulate(
+    site: str = typer.Option(..., "--site", help="Bundled site name (hyogo, fukuoka, tokushima, campus) or a site folder."),
+    controller: str = typer.Option("rsu-fcfs", "--controller", help="Who drives the CAVs in the RSU zone."),
+    passages: int = typer.Option(200, "--passages", help="CAV passages to complete."),
+    seed: int = typer.Option(0, "--seed", help="Seed of SUMO and every random stream."),
+    out: Path = typer.Option(Path("runs/latest"), "--out", help="Output folder."),
+    scenario: Optional[str] = typer.Option(None, "--scenario", help="Scripted scenario (campus: crossing, merging)."),
+    pedestrian: bool = typer.Option(True, "--pedestrian/--no-pedestrian", help="Include the scenario's scripted pedestrian."),
+    delay: Optional[float] = typer.Option(None, "--delay", help="V2I delay [s], a whole number of steps (default 0.05)."),
+    radius: Optional[float] = typer.Option(None, "--radius", help="RSU service radius [m] (default: the site's)."),
+    step_length: float = typer.Option(0.05, "--step-length", help="Simulation step [s]."),
+    decision_interval: Optional[float] = typer.Option(None, "--decision-interval", help="Controller period [s] (default 0.1, or the step if longer)."),
+    jitter: float = typer.Option(0.0, "--jitter", help="V2I delay jitter, std of a half-normal extra delay [s]."),
+    loss: float = typer.Option(0.0, "--loss", help="V2I loss probability [0..1)."),
+    loss_model: str = typer.Option("bernoulli", "--loss-model", help="bernoulli or bursty (Gilbert-Elliott)."),
+    hold: float = typer.Option(0.3, "--hold", help="Command hold time before the CAV falls back [s]."),
+    warmup: float = typer.Option(0.0, "--warmup", help="CAVs departing before this time are not logged [s]."),
+    sumo_option: list[str] = typer.Option([], "--sumo-option", help='Extra SUMO options, e.g. "--fcd-output fcd.xml" (repeatable).'),
+    gui: bool = typer.Option(False, "--gui", help="Open sumo-gui (needs a display)."),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Replace a run already in --out."),
+) -> None:
+    """Run a site until PASSAGES CAV passages are done; write config, passages, events and summary."""
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from v2i2v.channel.v2i import ChannelConfig
+    from v2i2v.config import ConfigError
+    from v2i2v.io.results import OutputError, RunWriter
+    from v2i2v.sim.cosim import EVENT_COLUMNS, PASSAGE_COLUMNS, CoSimulation, RunConfig
+
+    console = Console()
+    try:
+        if loss_model not in ("bernoulli", "bursty"):
+            raise ValueError(f"--loss-model must be bernoulli or bursty, got {loss_model!r}")
+        if delay is not None and delay < 0:
+            raise ValueError(f"--delay must be >= 0, got {delay:g} s")
+        link = ChannelConfig(delay_s=0.05 if delay is None else delay, jitter_s=jitter,
+                             loss="none" if loss == 0 else loss_model, loss_prob=loss, hold_s=hold)
+        interval = decision_interval if decision_interval is not None else max(0.1, step_length)
+        config = RunConfig(site=site, controller=controller, passages=passages, seed=seed, scenario=scenario,
+                           scenario_pedestrian=pedestrian, step_length_s=step_length,
+                           decision_interval_s=interval, warmup_s=warmup, radius_m=radius, downlink=link,
+                           sumo_options=list(sumo_option), gui=gui)
+        cosim = CoSimulation(config)
+        writer = RunWriter(out, overwrite=overwrite, passage_columns=PASSAGE_COLUMNS, event_columns=EVENT_COLUMNS)
+    except (ConfigError, OutputError, ValueError) as exc:
+        fail(str(exc))
+        return
+    writer.write_config(cosim.resolved())
+    title = f"{cosim.site.name} / {controller}" + (f" / {scenario}" if scenario else "")
+    with Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
+                  TimeElapsedColumn(), console=console, transient=False) as progress:
+        task = progress.add_task(f"{title}: passages", total=passages)
+        try:
+            result = cosim.run(writer, on_passage=lambda n: progress.update(task, completed=n))
+        except (RuntimeError, ValueError) as exc:
+            writer.close()
+            fail(str(exc))
+            return
+    writer.close()
+    writer.write_summary(result.summary)
+    console.print(summary_table(result.summary, title))
+    if result.interrupted:
+        console.print(f"[yellow]interrupted: kept {len(result.passages)} finished passages in {out}[/]")
+        raise typer.Exit(code=130)
+    if result.summary.get("stopped_by"):
+        console.print(f"[yellow]stopped by {result.summary['stopped_by']} after {len(result.passages)} passages[/]")
+    console.print(f"results in {out}/")
+
+
+def main() -> None:  # pragma: no cover - entry point
+    app()
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -1,0 +1,60 @@
+"""HDV blindness: human drivers do not yield to foes they cannot see.
+
+SUMO's junction model is omniscient. The runner computes each HDV driver's
+sight (:meth:`~v2i2v.perception.sensors.Perception.sense` with ``hdv_ids``),
+turns it into the foes each driver cannot see with :func:`hidden_foes`, and
+hands those to SUMO's ``junctionModel.ignoreIDs`` vehicle parameter with
+:func:`apply_ignore_ids`, refreshed at the perception rate.
+"""
+
+from __future__ import annotations
+
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from v2i2v.world import RoadUsers
+
+IGNORE_IDS_PARAM = "junctionModel.ignoreIDs"
+"""SUMO vehicle parameter: space-separated ids of foes the junction model ignores."""
+
+
+def hidden_foes(viewer_rows: Sequence[int], users: RoadUsers, visibility_matrix: np.ndarray) -> dict[str, list[str]]:
+    """For each viewer (its row in ``users``), the sorted ids of the road users it cannot see.
+
+    ``visibility_matrix`` (k, n) is the viewers' sight over ``users``' rows; a
+    viewer is never its own foe.
+    """
+    vis = np.asarray(visibility_matrix, dtype=bool)
+    viewer_rows = np.asarray(viewer_rows, dtype=int)
+    if vis.shape != (len(viewer_rows), len(users)):
+        raise ValueError(f"visibility_matrix has shape {vis.shape}, expected {(len(viewer_rows), len(users))}")
+    hidden = ~vis
+    hidden[np.arange(len(viewer_rows)), viewer_rows] = False
+    return {users.ids[r]: sorted(users.ids[j] for j in np.flatnonzero(hidden[i])) for i, r in enumerate(viewer_rows)}
+
+
+class IgnoreIdsCache:
+    """The ``junctionModel.ignoreIDs`` set last sent to each vehicle (absent = never set = empty)."""
+
+    def __init__(self) -> None:
+        self.sent: dict[str, frozenset[str]] = {}
+
+
+def apply_ignore_ids(api, hidden: Mapping[str, Sequence[str]], cache: IgnoreIdsCache) -> list[str]:
+    """Set each viewer's ``junctionModel.ignoreIDs`` to its hidden foes, only where the set changed.
+
+    ``api`` is libsumo or traci (anything with ``vehicle.setParameter``). Pass every
+    viewer at every refresh: viewers missing from ``hidden`` are taken to have left
+    the simulation and are forgotten without a call. Returns the ids updated.
+    """
+    updated = []
+    for vid in sorted(hidden):
+        ids = frozenset(hidden[vid])
+        if cache.sent.get(vid, frozenset()) != ids:
+            api.vehicle.setParameter(vid, IGNORE_IDS_PARAM, " ".join(sorted(ids)))
+            updated.append(vid)
+        cache.sent[vid] = ids
+    for gone in set(cache.sent) - set(hidden):
+        del cache.sent[gone]
+    return updated

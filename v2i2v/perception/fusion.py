@@ -1,0 +1,67 @@
+"""Fusion in the RSU's local twin: its own detections merged with the CAVs' reports.
+
+Reports arrive over the V2I uplink already delayed by the channel; fusion only
+merges. One row per road-user id: the freshest (largest ``time_s``) wins; on a
+tie the RSU's own detection wins, then the earlier report in the list. The
+fused set is sorted by id, so its order does not depend on who saw what.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from v2i2v.perception.detections import TIME_TOLERANCE_S
+from v2i2v.world import RoadUsers
+
+
+def fuse(rsu_detections: RoadUsers, reports: Sequence[RoadUsers]) -> RoadUsers:
+    """The fused object list; its ``time_s`` is that of its freshest source."""
+    return fuse_with_times(rsu_detections, reports)[0]
+
+
+def fuse_with_times(rsu_detections: RoadUsers, reports: Sequence[RoadUsers]) -> tuple[RoadUsers, np.ndarray]:
+    """As :func:`fuse`, plus (n,) the time each fused row was sensed [s]."""
+    sources = [rsu_detections, *reports]
+    best: dict[str, tuple[float, int]] = {}  # id -> (time, row in the concatenation)
+    offset = 0
+    for src in sources:
+        t = float(src.time_s)
+        for i, vid in enumerate(src.ids):
+            held = best.get(vid)
+            if held is None or t > held[0] + TIME_TOLERANCE_S:
+                best[vid] = (t, offset + i)
+        offset += len(src)
+    order = sorted(best)
+    rows = np.array([best[v][1] for v in order], dtype=int)
+    times = np.array([best[v][0] for v in order], dtype=float)
+    fused_time = float(times.max()) if len(times) else max(float(s.time_s) for s in sources)
+    return _concat(sources, fused_time).subset(rows), times
+
+
+def _concat(parts: Sequence[RoadUsers], time_s: float) -> RoadUsers:
+    """All rows of ``parts`` in one snapshot stamped ``time_s``; missing lane labels become "" / nan."""
+    with_lanes = any(len(p.lane) for p in parts if len(p))
+    lanes: tuple[str, ...] = ()
+    lane_pos = np.zeros(0)
+    if with_lanes:
+        lanes = tuple(lane for p in parts for lane in (p.lane if len(p.lane) else ("",) * len(p)))
+        lane_pos = np.concatenate(
+            [p.lane_pos if len(p.lane_pos) == len(p) else np.full(len(p), np.nan) for p in parts]
+        )
+    cat = lambda name: np.concatenate([getattr(p, name) for p in parts])  # noqa: E731
+    return RoadUsers(
+        time_s=time_s,
+        ids=tuple(v for p in parts for v in p.ids),
+        kind=cat("kind").astype(int),
+        is_cav=cat("is_cav").astype(bool),
+        xy=np.concatenate([p.xy.reshape(-1, 2) for p in parts]),
+        heading=cat("heading"),
+        speed=cat("speed"),
+        accel=cat("accel"),
+        length=cat("length"),
+        width=cat("width"),
+        lane=lanes,
+        lane_pos=lane_pos,
+    )

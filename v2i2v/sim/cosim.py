@@ -1,0 +1,290 @@
+"""The co-simulation loop: SUMO, the RSU's zone and view, the controller, the V2I
+channel, actuation and the passage log, one 0.05 s step at a time.
+
+One step::
+
+    snapshot -> handover -> (decision tick) view -> controller -> downlink
+             -> deliver due commands -> apply (or fall back) -> SUMO step
+             -> collisions, departures, arrivals -> metrics -> passage log
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from v2i2v.channel.v2i import ChannelConfig, V2IChannel
+from v2i2v.config import to_dict
+from v2i2v.controllers import make_controller
+from v2i2v.controllers.base import Command, ControlContext
+from v2i2v.metrics.passage import MetricsConfig, PassageTracker
+from v2i2v.metrics.summary import summarize
+from v2i2v.sim.demand import CAV_TYPE, Demand, write_vtypes
+from v2i2v.sim.simulation import Simulation, SimulationConfig, steps_of, sumo_version
+from v2i2v.sites.conflicts import conflict_areas
+from v2i2v.sites.site import Site, load_site
+from v2i2v.twin.handover import HandoverEvent, ServiceZone
+
+PASSAGE_COLUMNS = [
+    "passage", "vehicle_id", "site", "controller", "seed", "route", "maneuver", "depart_s", "arrive_s",
+    "travel_time_s", "zone_time_s", "stop_time_s", "conflicts", "collisions", "min_ttc_s", "min_pet_s",
+    "drac_mean", "drac_max", "ped_stop_distance_m", "fallbacks", "ended_by",
+]
+EVENT_COLUMNS = ["time_s", "kind", "vehicle_id", "other_id", "x", "y", "detail"]
+
+
+class RunInterrupted(Exception):
+    """Raised inside the loop by a stop request (Ctrl-C) so the run can close cleanly."""
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """Everything one ``v2i2v simulate`` run needs; the resolved copy goes to config.yaml."""
+
+    site: str  # bundled site name or path to a site folder
+    controller: str = "rsu-fcfs"  # who drives the CAVs in the zone
+    passages: int = 200  # CAV passages to complete
+    seed: int = 0  # seed of SUMO and of every random stream of the run
+    scenario: str | None = None  # scripted scenario of the site (campus: crossing, merging)
+    scenario_pedestrian: bool = True  # include the scenario's scripted pedestrian
+    step_length_s: float = 0.05  # simulation step [s]
+    decision_interval_s: float = 0.1  # how often the controller decides [s]
+    warmup_s: float = 0.0  # CAVs departing before this time are not logged [s]
+    radius_m: float | None = None  # override of the site's service radius [m]
+    downlink: ChannelConfig = field(default_factory=ChannelConfig)  # RSU -> CAV commands
+    metrics: MetricsConfig = field(default_factory=MetricsConfig)
+    sumo_options: list[str] = field(default_factory=list)  # extra SUMO options, passed through
+    gui: bool = False  # run sumo-gui
+    max_sim_time_s: float | None = None  # stop after this much simulated time [s] (default 300 s per passage)
+    fallback_decel_mps2: float | None = None  # braking of a CAV with a stale command (default: its comfortable decel) [m/s^2]
+
+    def validate(self) -> None:
+        """Raise ValueError naming the first bad setting."""
+        if self.passages < 1:
+            raise ValueError(f"passages must be at least 1, got {self.passages}")
+        if self.radius_m is not None and self.radius_m <= 0:
+            raise ValueError(f"radius must be positive, got {self.radius_m:g} m")
+        if self.step_length_s <= 0:
+            raise ValueError(f"step length must be positive, got {self.step_length_s:g} s")
+        if self.downlink.delay_s < 0:
+            raise ValueError(f"delay must be >= 0, got {self.downlink.delay_s:g} s")
+        steps_of(self.downlink.delay_s, self.step_length_s, "V2I delay")
+        if steps_of(self.decision_interval_s, self.step_length_s, "decision interval") < 1:
+            raise ValueError("decision interval must be at least one step")
+        from v2i2v.controllers import CONTROLLERS
+
+        if self.controller not in CONTROLLERS:
+            raise ValueError(f"unknown controller {self.controller!r} (controllers: {', '.join(CONTROLLERS)})")
+
+
+@dataclass
+class RunResult:
+    """What a run produced."""
+
+    summary: dict[str, Any]
+    passages: list[dict[str, Any]]
+    events: list[dict[str, Any]]
+    interrupted: bool = False
+
+
+def _event_row(e: Any) -> dict[str, Any]:
+    if isinstance(e, HandoverEvent):
+        return {"time_s": e.time_s, "kind": e.kind, "vehicle_id": e.vehicle_id, "other_id": None,
+                "x": e.x, "y": e.y, "detail": None}
+    row = {k: getattr(e, k, None) for k in EVENT_COLUMNS}
+    extra = {f.name: getattr(e, f.name) for f in dataclasses.fields(e) if f.name not in EVENT_COLUMNS}
+    row["detail"] = ", ".join(f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}" for k, v in extra.items()) or None
+    return row
+
+
+class CoSimulation:
+    """Runs one configured experiment to its passage count."""
+
+    def __init__(self, config: RunConfig, site: Site | None = None) -> None:
+        config.validate()
+        self.config = config
+        self.site = site if site is not None else load_site(config.site)
+        if config.radius_m is not None:
+            rsu = dataclasses.replace(self.site.config.rsu, service_radius_m=config.radius_m)
+            self.site = dataclasses.replace(self.site, config=dataclasses.replace(self.site.config, rsu=rsu))
+        if config.scenario is not None and config.scenario not in self.site.config.scenarios:
+            known = ", ".join(sorted(self.site.config.scenarios)) or "none"
+            raise ValueError(f"site {self.site.name!r} has no scenario {config.scenario!r} (scenarios: {known})")
+
+    def resolved(self) -> dict[str, Any]:
+        """The resolved config with the seed, SUMO version and git commit."""
+        from v2i2v.io.results import git_commit
+
+        return {
+            "run": to_dict(self.config),
+            "site": {"folder": str(self.site.folder), **to_dict(self.site.config)},
+            "seed": self.config.seed,
+            "sumo_version": sumo_version(),
+            "git_commit": git_commit(),
+        }
+
+    def run(self, writer: Any = None, on_passage: Callable[[int], None] | None = None) -> RunResult:
+        """Run until ``passages`` CAV passages are done; Ctrl-C ends it early, keeping what is done."""
+        cfg = self.config
+        site = self.site
+        dt = cfg.step_length_s
+        decide_every = steps_of(cfg.decision_interval_s, dt, "decision interval")
+        max_time = cfg.max_sim_time_s if cfg.max_sim_time_s is not None else 300.0 * cfg.passages
+        fallback_decel = cfg.fallback_decel_mps2 or site.config.cav.decel_mps2
+
+        controller = make_controller(cfg.controller)
+        sim = Simulation(SimulationConfig(step_length_s=dt, seed=cfg.seed, gui=cfg.gui,
+                                          extra_options=list(cfg.sumo_options)))
+        rng = np.random.default_rng(cfg.seed)
+        downlink: V2IChannel[Command] = V2IChannel(cfg.downlink, dt, np.random.default_rng([cfg.seed, 1]))
+        zone = ServiceZone(site.config.rsu, takes_over=controller.takes_over)
+        tracker = PassageTracker(cfg.metrics, [a.polygon for a in conflict_areas(site)],
+                                 np.asarray(site.config.rsu.position, dtype=float),
+                                 site.config.rsu.service_radius_m, dt)
+
+        passages: list[dict[str, Any]] = []
+        events: list[dict[str, Any]] = []
+        logged: set[str] = set()  # CAVs whose passage is being measured
+        collided: set[str] = set()
+        latest: dict[str, Any] = {}  # CAV id -> last delivered command message
+        falling_back: set[str] = set()
+        aborted = 0
+        interrupted = False
+        started = time.perf_counter()
+
+        def log(new: list[Any]) -> None:
+            rows = [_event_row(e) for e in new]
+            events.extend(rows)
+            if writer is not None and rows:
+                writer.add_events(rows)
+
+        with tempfile.TemporaryDirectory(prefix="v2i2v-") as tmp:
+            vtypes = write_vtypes(site, Path(tmp) / "vtypes.add.xml", dt)
+            sim.start(site.net_file, [vtypes], cav_types=(CAV_TYPE,))
+            demand = Demand(site, sim, rng, scenario=cfg.scenario, pedestrians=cfg.scenario_pedestrian)
+            api = sim.api
+            controller.reset(ControlContext(site=site, step_length_s=dt, cav_routes={},
+                                            **_signal_context(api)))
+            try:
+                demand.install()
+                users = sim.road_users()
+                step = 0
+                while len(passages) < cfg.passages and sim.time_s < max_time:
+                    now = users.time_s
+                    log(zone.update(users, api))
+                    if controller.takes_over:
+                        if step % decide_every == 0 and zone.controlled:
+                            controlled = sorted(zone.controlled)
+                            controller.ctx.cav_routes = {v: demand.route_of[v] for v in controlled}
+                            for vid, cmd in controller.act(users, controlled).items():
+                                downlink.send(now, "rsu", vid, cmd)
+                        for msg in downlink.deliver(now):
+                            latest[msg.receiver] = msg
+                        for vid in sorted(zone.controlled):
+                            msg = latest.get(vid)
+                            age = now - (msg.sent_s if msg is not None else zone.controlled[vid])
+                            if msg is None and age <= cfg.downlink.hold_s:
+                                continue  # first command still on its way: the CAV keeps its own driving
+                            if age > cfg.downlink.hold_s + 1e-9:
+                                if vid not in falling_back:
+                                    falling_back.add(vid)
+                                    tracker.add_fallback(vid)
+                                    i = users.index()[vid]
+                                    log([_Fallback(now, "fallback", vid, None, *map(float, users.xy[i]), age)])
+                                api.vehicle.setAcceleration(vid, -fallback_decel, dt)
+                                continue
+                            falling_back.discard(vid)
+                            api.vehicle.setAcceleration(vid, msg.payload.accel_mps2, dt)
+                            if msg.payload.lane_change:
+                                api.vehicle.changeLaneRelative(vid, int(msg.payload.lane_change), dt)
+                    sim.step()
+                    step += 1
+                    collisions = sim.collisions()
+                    for c in collisions:
+                        collided.update((c.collider, c.victim))
+                    for vid in api.simulation.getDepartedIDList():
+                        if demand.alive.get(vid) == CAV_TYPE and sim.time_s >= cfg.warmup_s - 1e-9:
+                            tracker.start(vid, sim.time_s)
+                            logged.add(vid)
+                    users = sim.road_users()
+                    log(tracker.update(users, collisions))
+                    present = set(users.ids) | set(api.simulation.getPendingVehicles())
+                    gone = [v for v in demand.alive if v not in present]
+                    for vid in gone:
+                        latest.pop(vid, None)
+                        falling_back.discard(vid)
+                        if vid in logged:
+                            logged.discard(vid)
+                            m = tracker.finish(vid, sim.time_s, "collision" if vid in collided else "arrived")
+                            route = demand.route_of[vid]
+                            row = {"passage": len(passages), "vehicle_id": vid, "site": site.name,
+                                   "controller": cfg.controller, "seed": cfg.seed, "route": route.id,
+                                   "maneuver": route.maneuver, **dataclasses.asdict(m)}
+                            passages.append(row)
+                            if writer is not None:
+                                writer.add_passage(row)
+                            if on_passage is not None:
+                                on_passage(len(passages))
+                    for vid in demand.update(gone):
+                        if vid in logged:  # a scripted repetition ran out of time: no passage
+                            logged.discard(vid)
+                            tracker.finish(vid, sim.time_s, "timeout")
+                            aborted += 1
+            except KeyboardInterrupt:
+                interrupted = True
+            finally:
+                sim_time = sim.time_s if sim.running else float("nan")
+                sim.close()
+
+        import pandas as pd
+
+        summary = summarize(pd.DataFrame(passages, columns=PASSAGE_COLUMNS))
+        summary.update({
+            "site": site.name, "controller": cfg.controller, "scenario": cfg.scenario, "seed": cfg.seed,
+            "requested_passages": cfg.passages, "aborted_passages": aborted, "interrupted": interrupted,
+            "sim_time_s": sim_time, "wall_time_s": time.perf_counter() - started,
+            "downlink": downlink.stats(), "sumo_version": sumo_version(),
+            "git_commit": self.resolved()["git_commit"],
+        })
+        if len(passages) < cfg.passages and not interrupted:
+            summary["stopped_by"] = f"max_sim_time_s ({max_time:g} s)"
+        return RunResult(summary=summary, passages=passages, events=events, interrupted=interrupted)
+
+
+@dataclass(frozen=True)
+class _Fallback:
+    time_s: float
+    kind: str
+    vehicle_id: str
+    other_id: str | None
+    x: float
+    y: float
+    command_age_s: float
+
+
+def _signal_context(api: Any) -> dict[str, Any]:
+    """ControlContext fields that need the running simulation (signal states), where supported."""
+    if "signal_state" not in {f.name for f in dataclasses.fields(ControlContext)}:
+        return {}
+
+    link_of: dict[str, tuple[str, int]] = {}
+    for tls in api.trafficlight.getIDList():
+        for i, links in enumerate(api.trafficlight.getControlledLinks(tls)):
+            for _from, _to, via in links:
+                link_of[via] = (tls, i)
+
+    def signal_state(lane_id: str) -> str:
+        """Signal state char (G g y r ...) of the link through internal lane ``lane_id``; 'O' if unsignalised."""
+        if lane_id not in link_of:
+            return "O"
+        tls, i = link_of[lane_id]
+        return api.trafficlight.getRedYellowGreenState(tls)[i]
+
+    return {"signal_state": signal_state}
