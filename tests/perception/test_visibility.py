@@ -84,7 +84,10 @@ def test_sensor_ignores_its_own_vehicle(make_users):
 def test_one_corner_peeking_past_the_building_is_enough(make_users):
     # Sight over the building's near top corner (10, 5) needs slope > 0.5: the car's
     # rear-left corner (27.75, 14.9) has it, its centre (30, 14) does not.
-    users = make_users([("car", Kind.CAR, 30.0, 14.0, 0.0), ("centre_only", Kind.PEDESTRIAN, 30.0, 14.0, 0.0, 0.0, 0.0)])
+    users = make_users([
+        ("car", Kind.CAR, 30.0, 14.0, 0.0),
+        ("centre_only", Kind.PEDESTRIAN, 30.0, 14.0, 0.0, 0.0, 0.0),  # a point at the car's centre
+    ])
     vis = visibility(ORIGIN, users, [BUILDING], rsu_lidar())[0]
     assert vis.tolist() == [True, False]
 
@@ -109,7 +112,7 @@ def test_non_convex_building(make_users):
 
 def test_perception_sense_batches_rsu_cavs_and_drivers(make_users):
     users = make_users([
-        ("cav1", Kind.CAR, 0.0, -20.0, math.pi / 2, True),
+        ("cav1", Kind.CAR, -10.0, 0.0, math.pi / 2, True),
         ("cav2", Kind.CAR, 40.0, 0.0, math.pi, True),
         ("hdv1", Kind.CAR, 30.0, 30.0, 0.0),
         ("ped", Kind.PEDESTRIAN, 30.0, -2.0, 0.0),
@@ -143,3 +146,51 @@ def test_config_validation():
     assert onboard_lidar().layers == 32 and rsu_lidar().layers == 64
     assert onboard_lidar().range_m == rsu_lidar().range_m == 200.0
     assert onboard_lidar(pos_noise_std_m=0.2).pos_noise_std_m == 0.2
+
+
+def _brute_force(sensor_xy, users, buildings, cfg, self_rows):
+    """Reference: one shapely call per sight segment, straight from the documented rule."""
+    from shapely.geometry import LineString
+
+    from v2i2v.perception import SIGHT_TOLERANCE_M, footprint_distance, sight_points
+    from v2i2v.world import footprints
+
+    walls = [b.buffer(-SIGHT_TOLERANCE_M, join_style="mitre") for b in buildings]
+    corners = footprints(users.xy, users.heading, users.length - 0.02, users.width - 0.02)
+    points, dist = sight_points(users), footprint_distance(sensor_xy, users)
+    vis = np.zeros((len(sensor_xy), len(users)), dtype=bool)
+    for s, origin in enumerate(sensor_xy):
+        occluders = [
+            (o, Polygon(corners[o])) for o in range(len(users))
+            if cfg.vehicle_occlusion and not users.is_vru[o] and users.length[o] > cfg.occluder_min_length_m
+            and o != self_rows[s]
+        ]
+        for t in range(len(users)):
+            if t == self_rows[s] or dist[s, t] > cfg.range_m:
+                continue
+            for p in points[t]:
+                line = LineString([origin, p])
+                if any(line.intersects(w) for w in walls):
+                    continue
+                if any(line.intersects(poly) for o, poly in occluders if o != t):
+                    continue
+                vis[s, t] = True
+                break
+    return vis
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_batched_visibility_matches_a_per_segment_reference(make_users, seed):
+    rng = np.random.default_rng(seed)
+    kinds = [Kind.CAR, Kind.CAR, Kind.BUS, Kind.PEDESTRIAN, Kind.BICYCLE]
+    users = make_users([
+        (f"u{i}", kinds[rng.integers(len(kinds))], *rng.uniform(-50, 50, 2), rng.uniform(-math.pi, math.pi))
+        for i in range(25)
+    ])
+    buildings = [box(5, 5, 30, 30), box(-30, -30, -5, -8), Polygon([(-30, 10), (-10, 10), (-20, 30)])]
+    self_rows = np.array([-1, 0, 1, 2, 3])
+    sensors = np.concatenate([[[0.0, 0.0]], users.xy[self_rows[1:]]])
+    cfg = rsu_lidar(range_m=60.0)
+    got = visibility(sensors, users, buildings, cfg, self_rows=self_rows)
+    np.testing.assert_array_equal(got, _brute_force(sensors, users, buildings, cfg, self_rows))
+    assert 0 < got.sum() < got.size - len(self_rows)

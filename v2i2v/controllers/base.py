@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
-from typing import ClassVar, Sequence
+from typing import Callable, ClassVar, Sequence
 
 from v2i2v.sites.site import Route, Site
 from v2i2v.world import RoadUsers
@@ -25,6 +25,9 @@ class ControlContext:
     site: Site
     step_length_s: float  # simulation step [s]
     cav_routes: dict[str, Route] = field(default_factory=dict)  # planned route of each CAV (shared over V2I)
+    # Signal state char (SUMO's G g y r u o O ...) of the link entered through an internal
+    # (or crossing) lane; "O" where unsignalised. None: the controller knows no signals.
+    signal_state: Callable[[str], str] | None = None
 
 
 class Controller(ABC):

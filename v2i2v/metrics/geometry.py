@@ -1,10 +1,12 @@
 """Pairwise surrogate-safety geometry on oriented-rectangle footprints, all pairs at once.
 
-Every function takes two sets of road users, ``a`` (n of them) and ``b`` (m),
-and returns an (n, m) matrix. Footprints are (k, 4, 2) corner arrays as
-:func:`v2i2v.world.footprints` builds them (any convex quadrilateral works);
-velocities are (k, 2) vectors [m/s]. Motion is extrapolated at constant
-velocity, translation only (headings do not turn).
+The ``pairwise_*`` functions and :func:`closing_speed` take two sets of road
+users, ``a`` (n of them) and ``b`` (m), and return an (n, m) matrix.
+Footprints are (k, 4, 2) corner arrays as :func:`v2i2v.world.footprints`
+builds them: rectangles (any parallelogram works, since only two edge
+directions per footprint are used as separating axes); velocities are (k, 2)
+vectors [m/s]. Motion is extrapolated at constant velocity, translation only
+(headings do not turn).
 """
 
 from __future__ import annotations
@@ -29,21 +31,13 @@ def _projections(fp_a: np.ndarray, fp_b: np.ndarray) -> tuple[np.ndarray, ...]:
     Axes 0-1 are a's box axes, 2-3 are b's.
     """
     n, m = len(fp_a), len(fp_b)
-    ax_a = _edge_normals(fp_a)  # (n, 2, 2)
-    ax_b = _edge_normals(fp_b)  # (m, 2, 2)
-    # a on its own axes and on b's; b likewise.  (corners (k, 4, 2) . axes (k', 2, 2) -> (.., 2, 4))
-    a_on_a = np.einsum("ncd,nkd->nkc", fp_a, ax_a)  # (n, 2, 4)
-    b_on_b = np.einsum("mcd,mkd->mkc", fp_b, ax_b)  # (m, 2, 4)
-    b_on_a = np.einsum("mcd,nkd->nmkc", fp_b, ax_a)  # (n, m, 2, 4)
-    a_on_b = np.einsum("ncd,mkd->nmkc", fp_a, ax_b)  # (n, m, 2, 4)
-    lo_a = np.concatenate([np.broadcast_to(a_on_a.min(-1)[:, None], (n, m, 2)), a_on_b.min(-1)], axis=2)
-    hi_a = np.concatenate([np.broadcast_to(a_on_a.max(-1)[:, None], (n, m, 2)), a_on_b.max(-1)], axis=2)
-    lo_b = np.concatenate([b_on_a.min(-1), np.broadcast_to(b_on_b.min(-1)[None], (n, m, 2))], axis=2)
-    hi_b = np.concatenate([b_on_a.max(-1), np.broadcast_to(b_on_b.max(-1)[None], (n, m, 2))], axis=2)
     axes = np.concatenate(
-        [np.broadcast_to(ax_a[:, None], (n, m, 2, 2)), np.broadcast_to(ax_b[None], (n, m, 2, 2))], axis=2
-    )
-    return axes, lo_a, hi_a, lo_b, hi_b
+        [np.broadcast_to(_edge_normals(fp_a)[:, None], (n, m, 2, 2)),
+         np.broadcast_to(_edge_normals(fp_b)[None], (n, m, 2, 2))], axis=2
+    )  # (n, m, 4, 2)
+    on_a = np.einsum("ncd,nmkd->nmkc", fp_a, axes)  # (n, m, 4 axes, 4 corners)
+    on_b = np.einsum("mcd,nmkd->nmkc", fp_b, axes)
+    return axes, on_a.min(-1), on_a.max(-1), on_b.min(-1), on_b.max(-1)
 
 
 def pairwise_overlap(fp_a: np.ndarray, fp_b: np.ndarray) -> np.ndarray:
@@ -63,10 +57,25 @@ def pairwise_ttc(
     """(n, m) time to collision [s]: when the footprints, moving at constant velocity, first overlap.
 
     0 for footprints that overlap now; ``inf`` if they never overlap, or only
-    after ``horizon_s``. Exact for convex footprints: by the separating-axis
-    theorem two convex polygons overlap exactly when their projections overlap
-    on every edge normal, so the overlap time is the intersection over the four
-    axes of the per-axis overlap intervals.
+    after ``horizon_s``. Exact: by the separating-axis theorem two convex
+    polygons overlap exactly when their projections overlap on every edge
+    normal (two per rectangle), so the overlap times are the intersection over
+    the four axes of the per-axis overlap intervals.
+    """
+    return pairwise_ttc_and_gap(fp_a, vel_a, fp_b, vel_b, horizon_s, with_gap=False)[0]
+
+
+def pairwise_ttc_and_gap(
+    fp_a: np.ndarray,
+    vel_a: np.ndarray,
+    fp_b: np.ndarray,
+    vel_b: np.ndarray,
+    horizon_s: float = np.inf,
+    with_gap: bool = True,
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """(ttc, gap): :func:`pairwise_ttc` and :func:`pairwise_gap` at once, sharing the projections.
+
+    gap is None when ``with_gap`` is false.
     """
     fp_a, fp_b = _as_fp(fp_a), _as_fp(fp_b)
     vel_a = np.asarray(vel_a, dtype=float).reshape(-1, 2)
@@ -79,22 +88,59 @@ def pairwise_ttc(
         # b's interval [lo_b + s t, hi_b + s t] meets [lo_a, hi_a] for t between these two roots
         t1 = (lo_a - hi_b) / s
         t2 = (hi_a - lo_b) / s
-    overlap_now = (lo_b <= hi_a) & (hi_b >= lo_a)
-    enter = np.where(moving, np.minimum(t1, t2), np.where(overlap_now, -np.inf, np.inf))
-    leave = np.where(moving, np.maximum(t1, t2), np.where(overlap_now, np.inf, -np.inf))
+    overlap_axis = (lo_b <= hi_a) & (hi_b >= lo_a)
+    enter = np.where(moving, np.minimum(t1, t2), np.where(overlap_axis, -np.inf, np.inf))
+    leave = np.where(moving, np.maximum(t1, t2), np.where(overlap_axis, np.inf, -np.inf))
     t_enter = enter.max(axis=-1)  # (n, m)
     t_leave = leave.min(axis=-1)
     hit = (t_enter <= t_leave) & (t_leave >= 0.0)
     ttc = np.where(hit, np.maximum(t_enter, 0.0), np.inf)
-    return np.where(ttc <= horizon_s, ttc, np.inf)
+    ttc = np.where(ttc <= horizon_s, ttc, np.inf)
+    if not with_gap:
+        return ttc, None
+    return ttc, np.where(overlap_axis.all(axis=-1), 0.0, _disjoint_gap(fp_a, fp_b))
 
 
-def _point_segment_distance(p: np.ndarray, s0: np.ndarray, s1: np.ndarray) -> np.ndarray:
-    """Distance of points p (..., 2) to segments s0-s1 (..., 2), broadcast."""
-    d = s1 - s0
-    dd = np.einsum("...d,...d->...", d, d)
-    t = np.clip(np.einsum("...d,...d->...", p - s0, d) / np.maximum(dd, _EPS), 0.0, 1.0)
-    return np.linalg.norm(p - (s0 + t[..., None] * d), axis=-1)
+def contact_interval(fp: np.ndarray, vel: np.ndarray, polygon_xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """When footprints moving at constant velocity overlap a static convex polygon.
+
+    ``fp`` (n, 4, 2), ``vel`` (n, 2), ``polygon_xy`` (k, 2) the polygon's
+    vertices in order. Returns (t_enter, t_leave), each (n,) [s] relative to
+    now (negative in the past); t_enter > t_leave where they never overlap,
+    and +-inf along a direction the footprint does not move in.
+    """
+    fp = _as_fp(fp)
+    vel = np.asarray(vel, dtype=float).reshape(-1, 2)
+    poly = np.asarray(polygon_xy, dtype=float).reshape(-1, 2)
+    edges = np.roll(poly, -1, axis=0) - poly
+    p_axes = np.stack([-edges[:, 1], edges[:, 0]], axis=-1)
+    p_axes = p_axes[np.linalg.norm(p_axes, axis=-1) > _EPS]  # (k', 2)
+    axes = np.concatenate([_edge_normals(fp), np.broadcast_to(p_axes, (len(fp),) + p_axes.shape)], axis=1)
+    on_fp = np.einsum("ncd,nkd->nkc", fp, axes)  # (n, K, 4)
+    on_poly = np.einsum("cd,nkd->nkc", poly, axes)  # (n, K, k)
+    lo_f, hi_f = on_fp.min(-1), on_fp.max(-1)
+    lo_p, hi_p = on_poly.min(-1), on_poly.max(-1)
+    s = np.einsum("nkd,nd->nk", axes, vel)
+    moving = np.abs(s) > _EPS
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t1 = (lo_p - hi_f) / s
+        t2 = (hi_p - lo_f) / s
+    overlap_now = (lo_f <= hi_p) & (hi_f >= lo_p)
+    enter = np.where(moving, np.minimum(t1, t2), np.where(overlap_now, -np.inf, np.inf))
+    leave = np.where(moving, np.maximum(t1, t2), np.where(overlap_now, np.inf, -np.inf))
+    return enter.max(axis=-1), leave.min(axis=-1)
+
+
+def _corner_edge_distance(fp_a: np.ndarray, fp_b: np.ndarray) -> np.ndarray:
+    """(n, m) smallest distance from a corner of a to an edge of b [m]."""
+    px, py = fp_a[:, None, :, None, 0], fp_a[:, None, :, None, 1]  # (n, 1, 4, 1)
+    sx, sy = fp_b[None, :, None, :, 0], fp_b[None, :, None, :, 1]  # (1, m, 1, 4) edge starts
+    nxt = np.roll(fp_b, -1, axis=1)
+    dx, dy = nxt[None, :, None, :, 0] - sx, nxt[None, :, None, :, 1] - sy  # edge vectors
+    wx, wy = px - sx, py - sy
+    t = np.clip((wx * dx + wy * dy) / np.maximum(dx * dx + dy * dy, _EPS), 0.0, 1.0)
+    ex, ey = wx - t * dx, wy - t * dy  # (n, m, 4, 4)
+    return np.sqrt((ex * ex + ey * ey).min(axis=(2, 3)))
 
 
 def pairwise_gap(fp_a: np.ndarray, fp_b: np.ndarray) -> np.ndarray:
@@ -105,13 +151,12 @@ def pairwise_gap(fp_a: np.ndarray, fp_b: np.ndarray) -> np.ndarray:
     is exact.
     """
     fp_a, fp_b = _as_fp(fp_a), _as_fp(fp_b)
-    ea0, ea1 = fp_a, np.roll(fp_a, -1, axis=1)  # (n, 4, 2) edge starts and ends
-    eb0, eb1 = fp_b, np.roll(fp_b, -1, axis=1)
-    # corners of a (n, 1, 4, 1, 2) against edges of b (1, m, 1, 4, 2) -> (n, m, 4, 4)
-    d_ab = _point_segment_distance(fp_a[:, None, :, None], eb0[None, :, None], eb1[None, :, None])
-    d_ba = _point_segment_distance(fp_b[None, :, :, None], ea0[:, None, None], ea1[:, None, None])
-    gap = np.minimum(d_ab.min(axis=(2, 3)), d_ba.min(axis=(2, 3)))
-    return np.where(pairwise_overlap(fp_a, fp_b), 0.0, gap)
+    return np.where(pairwise_overlap(fp_a, fp_b), 0.0, _disjoint_gap(fp_a, fp_b))
+
+
+def _disjoint_gap(fp_a: np.ndarray, fp_b: np.ndarray) -> np.ndarray:
+    """(n, m) gap between footprints assumed disjoint (corner-to-edge, both ways)."""
+    return np.minimum(_corner_edge_distance(fp_a, fp_b), _corner_edge_distance(fp_b, fp_a).T)
 
 
 def closing_speed(xy_a: np.ndarray, vel_a: np.ndarray, xy_b: np.ndarray, vel_b: np.ndarray) -> np.ndarray:

@@ -37,14 +37,19 @@ def _draw_net(ax, net) -> None:
             shape = np.asarray(lane.getShape())[:, :2]
             if len(shape) < 2:
                 continue
-            walk = edge.getFunction() in ("crossing", "walkingarea") or (
-                lane.allows("pedestrian") and not lane.allows("passenger")
+            if edge.getFunction() == "walkingarea":  # its shape is the area's outline
+                if len(shape) >= 3:
+                    ax.add_patch(PolygonPatch(shape, closed=True, fc=_WALK, ec="none", zorder=1.5))
+                continue
+            crossing = edge.getFunction() == "crossing"
+            walk = crossing or (lane.allows("pedestrian") and not lane.allows("passenger"))
+            style = dict(fc=_WALK, ec="white", hatch="||", lw=0, zorder=2.5) if crossing else (
+                dict(fc=_WALK if walk else _ROAD, ec="none", zorder=1.5 if walk else 2)
             )
             area = LineString(shape).buffer(lane.getWidth() / 2, cap_style="flat")
             for part in getattr(area, "geoms", [area]):
                 if not part.is_empty:
-                    ax.add_patch(PolygonPatch(np.asarray(part.exterior.coords), closed=True,
-                                              fc=_WALK if walk else _ROAD, ec="none", zorder=1.5 if walk else 2))
+                    ax.add_patch(PolygonPatch(np.asarray(part.exterior.coords), closed=True, **style))
 
 
 def _draw_view(ax, site, users: RoadUsers, visible: np.ndarray, sensor_xy: np.ndarray, ego_row: int | None) -> None:
@@ -130,7 +135,7 @@ def plot_perception(
     ]
     fig.legend(handles=handles, loc="lower center", ncol=5, frameon=False)
     fig.suptitle(f"{site.name}: RSU view vs {cav_id} view at t = {users.time_s:.2f} s")
-    fig.tight_layout(rect=(0, 0.09, 1, 0.96))
+    fig.tight_layout(rect=(0, 0.11, 1, 0.96))
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)

@@ -20,12 +20,18 @@ so a sight line that grazes a building's wall or corner is not blocked. A
 sensor inside a building sees nothing (every sight line starts inside it);
 site geometry should not allow it.
 
+Only vehicles (not pedestrians or cyclists) occlude, and only those longer
+than the threshold: a bus hides a pedestrian, a car does not.
+
 All sight segments of a call are tested at once: they become one shapely
-``LineString`` array indexed by an ``STRtree``, which is queried with the few
-obstacle polygons (buildings prepared once, large vehicles each call). The
-centre segments are tested first, and the other sight points only for the
-pairs whose centre is hidden, so a typical tick tests little more than one
-segment per sensor-user pair.
+``LineString`` array (built from a (k, 2, 2) coordinate array), indexed by an
+``STRtree`` and queried with the obstacle polygons (the buildings, shrunk and
+prepared once per :class:`Perception`, plus the large vehicles of the tick).
+The lines rather than the buildings are indexed because there are many lines
+and few obstacles: each obstacle is then evaluated prepared, which measured
+about twice as fast as querying a building tree line by line. Centre segments
+are tested first and the other sight points only for the pairs whose centre
+is hidden; the result is the same as testing every point.
 """
 
 from __future__ import annotations
@@ -59,7 +65,7 @@ class SensorConfig:
     name: str = "lidar"  # label for logs and figures
     range_m: float = 200.0  # maximum detection range, to the nearest footprint point [m]
     fov_deg: float = 360.0  # horizontal field of view, centred on the boresight [deg]
-    heading_offset_deg: float = 0.0  # boresight relative to the mount's heading, or to east for a fixed sensor [deg, CCW]
+    heading_offset_deg: float = 0.0  # boresight from the mount's heading (fixed sensor: from east) [deg, CCW]
     mount_forward_m: float = 0.0  # sensor position ahead of the mount's footprint centre [m]
     pos_noise_std_m: float = 0.0  # std of the Gaussian noise on each position axis [m]
     speed_noise_std_mps: float = 0.0  # std of the Gaussian noise on the speed [m/s]
@@ -274,7 +280,7 @@ class Views:
     cav_ids: tuple[str, ...]  # CAVs carrying an onboard LiDAR
     cav: np.ndarray  # (k, n) bool, seen by each CAV's onboard LiDAR
     hdv_ids: tuple[str, ...] = ()  # HDVs whose driver's sight was computed
-    hdv: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=bool))  # (h, n) bool, seen by each HDV's driver
+    hdv: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=bool))  # (h, n) bool, seen by HDV drivers
 
     def of_cav(self, cav_id: str) -> np.ndarray:
         """(n,) bool, what the CAV ``cav_id`` sees."""

@@ -23,7 +23,7 @@ import numpy as np
 from v2i2v.channel.v2i import ChannelConfig, V2IChannel
 from v2i2v.config import to_dict
 from v2i2v.controllers import make_controller
-from v2i2v.controllers.base import Command, ControlContext
+from v2i2v.controllers.base import Command, ControlContext, Controller
 from v2i2v.metrics.passage import MetricsConfig, PassageTracker
 from v2i2v.metrics.summary import summarize
 from v2i2v.sim.demand import CAV_TYPE, Demand, write_vtypes
@@ -31,6 +31,8 @@ from v2i2v.sim.simulation import Simulation, SimulationConfig, steps_of, sumo_ve
 from v2i2v.sites.conflicts import conflict_areas
 from v2i2v.sites.site import Site, load_site
 from v2i2v.twin.handover import HandoverEvent, ServiceZone
+from v2i2v.twin.local import LocalTwin, PerceptionConfig
+from v2i2v.world import RoadUsers
 
 PASSAGE_COLUMNS = [
     "passage", "vehicle_id", "site", "controller", "seed", "route", "maneuver", "depart_s", "arrive_s",
@@ -58,7 +60,9 @@ class RunConfig:
     decision_interval_s: float = 0.1  # how often the controller decides [s]
     warmup_s: float = 0.0  # CAVs departing before this time are not logged [s]
     radius_m: float | None = None  # override of the site's service radius [m]
-    downlink: ChannelConfig = field(default_factory=ChannelConfig)  # RSU -> CAV commands
+    downlink: ChannelConfig = field(default_factory=ChannelConfig)  # RSU -> CAV commands (and broadcast detections)
+    uplink: ChannelConfig = field(default_factory=ChannelConfig)  # CAV -> RSU reports
+    perception: PerceptionConfig = field(default_factory=PerceptionConfig)
     metrics: MetricsConfig = field(default_factory=MetricsConfig)
     sumo_options: list[str] = field(default_factory=list)  # extra SUMO options, passed through
     gui: bool = False  # run sumo-gui
@@ -105,9 +109,11 @@ def _event_row(e: Any) -> dict[str, Any]:
 
 
 class CoSimulation:
-    """Runs one configured experiment to its passage count."""
+    """One configured experiment, stepped 0.05 s at a time (:meth:`step`) or run to its
+    passage count (:meth:`run`)."""
 
-    def __init__(self, config: RunConfig, site: Site | None = None) -> None:
+    def __init__(self, config: RunConfig, site: Site | None = None, controller: Controller | None = None,
+                 demand_options: dict[str, Any] | None = None) -> None:
         config.validate()
         self.config = config
         self.site = site if site is not None else load_site(config.site)
@@ -117,6 +123,10 @@ class CoSimulation:
         if config.scenario is not None and config.scenario not in self.site.config.scenarios:
             known = ", ".join(sorted(self.site.config.scenarios)) or "none"
             raise ValueError(f"site {self.site.name!r} has no scenario {config.scenario!r} (scenarios: {known})")
+        self.controller = controller if controller is not None else make_controller(config.controller)
+        self.demand_options = dict(demand_options or {})
+        self.sim: Simulation | None = None
+        self.writer: Any = None
 
     def resolved(self) -> dict[str, Any]:
         """The resolved config with the seed, SUMO version and git commit."""
@@ -130,132 +140,189 @@ class CoSimulation:
             "git_commit": git_commit(),
         }
 
-    def run(self, writer: Any = None, on_passage: Callable[[int], None] | None = None) -> RunResult:
-        """Run until ``passages`` CAV passages are done; Ctrl-C ends it early, keeping what is done."""
+    # -- lifecycle ---------------------------------------------------------------------------
+
+    def start(self, seed: int | None = None, writer: Any = None, target: int | None = None) -> None:
+        """Start SUMO and the run's state; ``seed`` overrides the config's (episodes of an env)."""
         cfg = self.config
         site = self.site
         dt = cfg.step_length_s
-        decide_every = steps_of(cfg.decision_interval_s, dt, "decision interval")
+        self.close()
+        self.seed = cfg.seed if seed is None else seed
+        self.writer = writer
+        self.target = target
+        self.decide_every = steps_of(cfg.decision_interval_s, dt, "decision interval")
+        self.fallback_decel = cfg.fallback_decel_mps2 or site.config.cav.decel_mps2
+        self.sim = Simulation(SimulationConfig(step_length_s=dt, seed=self.seed, gui=cfg.gui,
+                                               extra_options=list(cfg.sumo_options)))
+        self.rng = np.random.default_rng(self.seed)
+        self.downlink: V2IChannel[Command] = V2IChannel(cfg.downlink, dt, np.random.default_rng([self.seed, 1]))
+        self.zone = ServiceZone(site.config.rsu, takes_over=self.controller.takes_over)
+        self.twin = LocalTwin(site, cfg.perception, cfg.uplink, cfg.downlink, dt,
+                              np.random.default_rng([self.seed, 2])) if cfg.perception.enabled else None
+        # PET on crossing and pedestrian areas: a merge area is the whole overlap of two lanes,
+        # where PET would be the follower's headway minus the overlap's length, not a conflict.
+        pet_areas = [a.polygon for a in conflict_areas(site) if a.kind != "merging"]
+        self.tracker = PassageTracker(cfg.metrics, pet_areas,
+                                      np.asarray(site.config.rsu.position, dtype=float),
+                                      site.config.rsu.service_radius_m, dt)
+        self.passages: list[dict[str, Any]] = []
+        self.events: list[dict[str, Any]] = []
+        self.logged: set[str] = set()  # CAVs whose passage is being measured
+        self.collided: set[str] = set()
+        self.latest: dict[str, Any] = {}  # CAV id -> last delivered command message
+        self.falling_back: set[str] = set()
+        self.aborted = 0
+        self.steps = 0
+        self._tmp = tempfile.TemporaryDirectory(prefix="v2i2v-")
+        vtypes = write_vtypes(site, Path(self._tmp.name) / "vtypes.add.xml", dt)
+        self.sim.start(site.net_file, [vtypes], cav_types=(CAV_TYPE,))
+        api = self.sim.api
+        self.demand = Demand(site, self.sim, self.rng, scenario=cfg.scenario,
+                             pedestrians=cfg.scenario_pedestrian, **self.demand_options)
+        self.controller.reset(ControlContext(site=site, step_length_s=dt, cav_routes={},
+                                             **_signal_context(api)))
+        self.demand.install()
+        self.users = self.sim.road_users()
+
+    def close(self) -> None:
+        if self.sim is not None:
+            self.sim.close()
+            self.sim = None
+        if getattr(self, "_tmp", None) is not None:
+            self._tmp.cleanup()
+            self._tmp = None
+
+    def _log(self, new: list[Any]) -> None:
+        rows = [_event_row(e) for e in new]
+        self.events.extend(rows)
+        if self.writer is not None and rows:
+            self.writer.add_events(rows)
+
+    # -- one step ----------------------------------------------------------------------------
+
+    def view(self) -> RoadUsers:
+        """What the RSU's controllers see now: the twin's fused detections (ground truth without perception)."""
+        return self.twin.fused if self.twin is not None else self.users
+
+    def step(self) -> list[dict[str, Any]]:
+        """Advance one simulation step; returns the passages completed in it."""
+        cfg = self.config
+        sim, api, dt = self.sim, self.sim.api, cfg.step_length_s
+        users = self.users
+        now = users.time_s
+        if self.twin is not None:
+            self.twin.tick(users, api, [v for v, t in self.demand.alive.items() if t != CAV_TYPE])
+        self._log(self.zone.update(users, api))
+        if self.controller.takes_over:
+            if self.steps % self.decide_every == 0 and self.zone.controlled:
+                controlled = sorted(self.zone.controlled)
+                self.controller.ctx.cav_routes = {v: self.demand.route_of[v] for v in controlled}
+                for vid, cmd in self.controller.act(self.view(), controlled).items():
+                    self.downlink.send(now, "rsu", vid, cmd)
+            for msg in self.downlink.deliver(now):
+                self.latest[msg.receiver] = msg
+            self._actuate(users, now)
+        sim.step()
+        self.steps += 1
+        collisions = sim.collisions()
+        for c in collisions:
+            self.collided.update((c.collider, c.victim))
+        for vid in api.simulation.getDepartedIDList():
+            if self.demand.alive.get(vid) == CAV_TYPE and sim.time_s >= cfg.warmup_s - 1e-9:
+                self.tracker.start(vid, float(api.vehicle.getDeparture(vid)))
+                self.logged.add(vid)
+        self.users = users = sim.road_users()
+        self._log(self.tracker.update(users, collisions))
+        present = set(users.ids) | set(api.simulation.getPendingVehicles())
+        gone = [v for v in self.demand.alive if v not in present]
+        done = []
+        for vid in gone:
+            self.latest.pop(vid, None)
+            self.falling_back.discard(vid)
+            if vid in self.logged:
+                row = self._finish(vid)
+                if row is not None:
+                    done.append(row)
+        for vid in self.demand.update(gone):
+            if vid in self.logged:  # a scripted repetition ran out of time: no passage
+                self.logged.discard(vid)
+                self.tracker.finish(vid, sim.time_s, "timeout")
+                self.aborted += 1
+        return done
+
+    def _actuate(self, users: RoadUsers, now: float) -> None:
+        """Apply each controlled CAV's latest command, or brake if it is stale."""
+        api, dt, hold = self.sim.api, self.config.step_length_s, self.config.downlink.hold_s
+        rows = None
+        for vid in sorted(self.zone.controlled):
+            msg = self.latest.get(vid)
+            age = now - (msg.sent_s if msg is not None else self.zone.controlled[vid])
+            if msg is None and age <= hold + 1e-9:
+                continue  # first command still on its way: the CAV keeps its own driving
+            if age > hold + 1e-9:
+                if vid not in self.falling_back:
+                    self.falling_back.add(vid)
+                    self.tracker.add_fallback(vid)
+                    rows = rows or users.index()
+                    self._log([_Fallback(now, "fallback", vid, None, *map(float, users.xy[rows[vid]]), age)])
+                api.vehicle.setAcceleration(vid, -self.fallback_decel, dt)
+                continue
+            self.falling_back.discard(vid)
+            api.vehicle.setAcceleration(vid, msg.payload.accel_mps2, dt)
+            if msg.payload.lane_change:
+                api.vehicle.changeLaneRelative(vid, int(msg.payload.lane_change), dt)
+
+    def _finish(self, vid: str) -> dict[str, Any] | None:
+        self.logged.discard(vid)
+        m = self.tracker.finish(vid, self.sim.time_s, "collision" if vid in self.collided else "arrived")
+        if self.target is not None and len(self.passages) >= self.target:
+            return None  # two passages ended in the last step: keep exactly the requested count
+        route = self.demand.route_of[vid]
+        cfg = self.config
+        row = {"passage": len(self.passages), "vehicle_id": vid, "site": self.site.name,
+               "controller": cfg.controller, "seed": self.seed, "route": route.id,
+               "maneuver": route.maneuver, **dataclasses.asdict(m)}
+        self.passages.append(row)
+        if self.writer is not None:
+            self.writer.add_passage(row)
+        return row
+
+    # -- a whole run -------------------------------------------------------------------------
+
+    def run(self, writer: Any = None, on_passage: Callable[[int], None] | None = None) -> RunResult:
+        """Run until ``passages`` CAV passages are done; Ctrl-C ends it early, keeping what is done."""
+        cfg = self.config
         max_time = cfg.max_sim_time_s if cfg.max_sim_time_s is not None else 300.0 * cfg.passages
-        fallback_decel = cfg.fallback_decel_mps2 or site.config.cav.decel_mps2
-
-        controller = make_controller(cfg.controller)
-        sim = Simulation(SimulationConfig(step_length_s=dt, seed=cfg.seed, gui=cfg.gui,
-                                          extra_options=list(cfg.sumo_options)))
-        rng = np.random.default_rng(cfg.seed)
-        downlink: V2IChannel[Command] = V2IChannel(cfg.downlink, dt, np.random.default_rng([cfg.seed, 1]))
-        zone = ServiceZone(site.config.rsu, takes_over=controller.takes_over)
-        tracker = PassageTracker(cfg.metrics, [a.polygon for a in conflict_areas(site)],
-                                 np.asarray(site.config.rsu.position, dtype=float),
-                                 site.config.rsu.service_radius_m, dt)
-
-        passages: list[dict[str, Any]] = []
-        events: list[dict[str, Any]] = []
-        logged: set[str] = set()  # CAVs whose passage is being measured
-        collided: set[str] = set()
-        latest: dict[str, Any] = {}  # CAV id -> last delivered command message
-        falling_back: set[str] = set()
-        aborted = 0
         interrupted = False
         started = time.perf_counter()
-
-        def log(new: list[Any]) -> None:
-            rows = [_event_row(e) for e in new]
-            events.extend(rows)
-            if writer is not None and rows:
-                writer.add_events(rows)
-
-        with tempfile.TemporaryDirectory(prefix="v2i2v-") as tmp:
-            vtypes = write_vtypes(site, Path(tmp) / "vtypes.add.xml", dt)
-            sim.start(site.net_file, [vtypes], cav_types=(CAV_TYPE,))
-            demand = Demand(site, sim, rng, scenario=cfg.scenario, pedestrians=cfg.scenario_pedestrian)
-            api = sim.api
-            controller.reset(ControlContext(site=site, step_length_s=dt, cav_routes={},
-                                            **_signal_context(api)))
-            try:
-                demand.install()
-                users = sim.road_users()
-                step = 0
-                while len(passages) < cfg.passages and sim.time_s < max_time:
-                    now = users.time_s
-                    log(zone.update(users, api))
-                    if controller.takes_over:
-                        if step % decide_every == 0 and zone.controlled:
-                            controlled = sorted(zone.controlled)
-                            controller.ctx.cav_routes = {v: demand.route_of[v] for v in controlled}
-                            for vid, cmd in controller.act(users, controlled).items():
-                                downlink.send(now, "rsu", vid, cmd)
-                        for msg in downlink.deliver(now):
-                            latest[msg.receiver] = msg
-                        for vid in sorted(zone.controlled):
-                            msg = latest.get(vid)
-                            age = now - (msg.sent_s if msg is not None else zone.controlled[vid])
-                            if msg is None and age <= cfg.downlink.hold_s:
-                                continue  # first command still on its way: the CAV keeps its own driving
-                            if age > cfg.downlink.hold_s + 1e-9:
-                                if vid not in falling_back:
-                                    falling_back.add(vid)
-                                    tracker.add_fallback(vid)
-                                    i = users.index()[vid]
-                                    log([_Fallback(now, "fallback", vid, None, *map(float, users.xy[i]), age)])
-                                api.vehicle.setAcceleration(vid, -fallback_decel, dt)
-                                continue
-                            falling_back.discard(vid)
-                            api.vehicle.setAcceleration(vid, msg.payload.accel_mps2, dt)
-                            if msg.payload.lane_change:
-                                api.vehicle.changeLaneRelative(vid, int(msg.payload.lane_change), dt)
-                    sim.step()
-                    step += 1
-                    collisions = sim.collisions()
-                    for c in collisions:
-                        collided.update((c.collider, c.victim))
-                    for vid in api.simulation.getDepartedIDList():
-                        if demand.alive.get(vid) == CAV_TYPE and sim.time_s >= cfg.warmup_s - 1e-9:
-                            tracker.start(vid, sim.time_s)
-                            logged.add(vid)
-                    users = sim.road_users()
-                    log(tracker.update(users, collisions))
-                    present = set(users.ids) | set(api.simulation.getPendingVehicles())
-                    gone = [v for v in demand.alive if v not in present]
-                    for vid in gone:
-                        latest.pop(vid, None)
-                        falling_back.discard(vid)
-                        if vid in logged:
-                            logged.discard(vid)
-                            m = tracker.finish(vid, sim.time_s, "collision" if vid in collided else "arrived")
-                            route = demand.route_of[vid]
-                            row = {"passage": len(passages), "vehicle_id": vid, "site": site.name,
-                                   "controller": cfg.controller, "seed": cfg.seed, "route": route.id,
-                                   "maneuver": route.maneuver, **dataclasses.asdict(m)}
-                            passages.append(row)
-                            if writer is not None:
-                                writer.add_passage(row)
-                            if on_passage is not None:
-                                on_passage(len(passages))
-                    for vid in demand.update(gone):
-                        if vid in logged:  # a scripted repetition ran out of time: no passage
-                            logged.discard(vid)
-                            tracker.finish(vid, sim.time_s, "timeout")
-                            aborted += 1
-            except KeyboardInterrupt:
-                interrupted = True
-            finally:
-                sim_time = sim.time_s if sim.running else float("nan")
-                sim.close()
+        sim_time = float("nan")
+        try:
+            self.start(writer=writer, target=cfg.passages)
+            while len(self.passages) < cfg.passages and self.sim.time_s < max_time:
+                if self.step() and on_passage is not None:
+                    on_passage(len(self.passages))
+        except KeyboardInterrupt:
+            interrupted = True
+        finally:
+            if self.sim is not None and self.sim.running:
+                sim_time = self.sim.time_s
+            self.close()
 
         import pandas as pd
 
+        passages = self.passages
         summary = summarize(pd.DataFrame(passages, columns=PASSAGE_COLUMNS))
         summary.update({
-            "site": site.name, "controller": cfg.controller, "scenario": cfg.scenario, "seed": cfg.seed,
-            "requested_passages": cfg.passages, "aborted_passages": aborted, "interrupted": interrupted,
+            "site": self.site.name, "controller": cfg.controller, "scenario": cfg.scenario, "seed": self.seed,
+            "requested_passages": cfg.passages, "aborted_passages": self.aborted, "interrupted": interrupted,
             "sim_time_s": sim_time, "wall_time_s": time.perf_counter() - started,
-            "downlink": downlink.stats(), "sumo_version": sumo_version(),
+            "downlink": self.downlink.stats(), "sumo_version": sumo_version(),
             "git_commit": self.resolved()["git_commit"],
         })
         if len(passages) < cfg.passages and not interrupted:
             summary["stopped_by"] = f"max_sim_time_s ({max_time:g} s)"
-        return RunResult(summary=summary, passages=passages, events=events, interrupted=interrupted)
+        return RunResult(summary=summary, passages=passages, events=self.events, interrupted=interrupted)
 
 
 @dataclass(frozen=True)

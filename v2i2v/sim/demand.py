@@ -86,10 +86,12 @@ class Demand:
     hdvs: int | None = None  # override of the site's HDV population [veh]
     vrus: bool = True  # generate random pedestrians and cyclists
     pedestrians: bool = True  # include a scripted scenario's pedestrians
+    refill_cavs: bool = True  # replace arriving CAVs (False: an episode's fixed set of CAVs)
     alive: dict[str, str] = field(default_factory=dict)  # vehicle id -> type id, not yet gone
     route_of: dict[str, Route] = field(default_factory=dict)  # vehicle id -> route
     repetition: int = 0
     _count: int = 0
+    _filled: bool = False
     _rep_start_s: float = 0.0
     _rep_ids: set[str] = field(default_factory=set)
     _walks: list[tuple[list[str], float]] = field(default_factory=list)
@@ -141,8 +143,9 @@ class Demand:
         self.route_of[vid] = route
         return vid
 
-    def _add_person(self, pid: str, edges: list[str], depart: str, careless: bool,
+    def _add_person(self, pid: str, edges: list[str], depart: float, careless: bool,
                     depart_pos: float = 0.0, speed: float | None = None) -> None:
+        """Add a walker; ``depart`` is a time [s], or -3 for now (libsumo's DEPARTFLAG_NOW)."""
         api = self.sim.api
         api.person.add(pid, edges[0], depart_pos, depart=depart,
                        typeID=CARELESS_PED_TYPE if careless else PED_TYPE)
@@ -154,6 +157,8 @@ class Demand:
                    HDV_TYPE: d.hdvs if self.hdvs is None else self.hdvs}
         if self.scenario_config is not None:
             targets = {CAV_TYPE: 0, HDV_TYPE: self.scenario_config.background_hdvs}
+        if not self.refill_cavs and self._filled:
+            targets[CAV_TYPE] = 0
         counts = {t: 0 for t in targets}
         for t in self.alive.values():
             if t in counts:
@@ -164,6 +169,7 @@ class Demand:
                 if counts[t] < targets[t]:
                     self._add_vehicle(t, t, self._pick(self._routes[t]))
                     counts[t] += 1
+        self._filled = True
 
     def _spawn_vrus(self, now_s: float) -> None:
         d = self.site.config.demand
@@ -173,7 +179,7 @@ class Demand:
             edges, _ = self._walks[int(self.rng.choice(len(self._walks), p=w / w.sum()))]
             self._count += 1
             careless = bool(self.rng.random() < d.careless_pedestrian_share)
-            self._add_person(f"ped.{self._count}", edges, "now", careless)
+            self._add_person(f"ped.{self._count}", edges, -3, careless)
         if self._routes["bike"] and self.rng.random() < d.cyclists_per_hour * dt / 3600.0:
             self._add_vehicle(BIKE_TYPE, BIKE_TYPE, self._pick(self._routes["bike"]))
 
@@ -199,7 +205,7 @@ class Demand:
         for p in sc.pedestrians if self.pedestrians else ():
             t = now_s + step + p.depart_s + self.rng.uniform(-p.depart_jitter_s, p.depart_jitter_s)
             t = max(now_s + step, round(t / step) * step)
-            self._add_person(f"{p.id}.r{rep}", p.edges, f"{t:.2f}", p.careless, p.depart_pos_m, p.speed_mps)
+            self._add_person(f"{p.id}.r{rep}", p.edges, round(t, 2), p.careless, p.depart_pos_m, p.speed_mps)
 
     def update(self, gone: list[str]) -> list[str]:
         """After a step: forget ``gone`` vehicles and top the scenario up.

@@ -1,0 +1,51 @@
+"""HDV blindness: hidden foes and the cached junctionModel.ignoreIDs updates."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from v2i2v.perception import IgnoreIdsCache, apply_ignore_ids, hidden_foes
+from v2i2v.world import Kind
+
+
+def test_hidden_foes_returns_exactly_the_hidden_ones(make_users):
+    users = make_users([(v, Kind.CAR, float(i), 0.0, 0.0) for i, v in enumerate(["h1", "c1", "h2", "p1"])])
+    vis = np.array([
+        [False, False, True, False],  # h1 sees h2 only (its own False is not a foe)
+        [True, True, False, True],  # h2 sees all but itself
+    ])
+    assert hidden_foes([0, 2], users, vis) == {"h1": ["c1", "p1"], "h2": []}
+
+
+class RecordingVehicleAPI:
+    """A plain recording stand-in for ``libsumo.vehicle``."""
+
+    def __init__(self) -> None:
+        self.calls: list[tuple[str, str, str]] = []
+
+    def setParameter(self, vid: str, key: str, value: str) -> None:  # noqa: N802 (libsumo's name)
+        self.calls.append((vid, key, value))
+
+
+class RecordingAPI:
+    def __init__(self) -> None:
+        self.vehicle = RecordingVehicleAPI()
+
+
+def test_apply_ignore_ids_calls_set_parameter_only_on_change():
+    api, cache = RecordingAPI(), IgnoreIdsCache()
+    calls = api.vehicle.calls
+
+    assert apply_ignore_ids(api, {"h1": ["b", "a"], "h2": []}, cache) == ["h1"]
+    assert calls == [("h1", "junctionModel.ignoreIDs", "a b")]  # an empty set is SUMO's default: no call
+
+    assert apply_ignore_ids(api, {"h1": ["a", "b"], "h2": []}, cache) == []  # same sets, any order
+    assert len(calls) == 1
+
+    apply_ignore_ids(api, {"h1": [], "h2": ["p1"]}, cache)
+    assert calls[1:] == [("h1", "junctionModel.ignoreIDs", ""), ("h2", "junctionModel.ignoreIDs", "p1")]
+
+    apply_ignore_ids(api, {"h2": ["p1"]}, cache)  # h1 left: forgotten, no call
+    assert len(calls) == 3 and "h1" not in cache.sent
+    apply_ignore_ids(api, {"h1": ["z"], "h2": ["p1"]}, cache)  # a new h1 gets its list
+    assert calls[3:] == [("h1", "junctionModel.ignoreIDs", "z")]

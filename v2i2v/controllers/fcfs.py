@@ -1,0 +1,368 @@
+"""``rsu-fcfs``: the classic centralised intersection manager.
+
+The RSU reserves the junction's conflict areas (:mod:`v2i2v.sites.conflicts`)
+first come, first served: CAVs in the order they came under its control each
+get the earliest time they can reach their first conflict area such that none
+of their areas is held, a buffer either side, by an earlier reservation or by
+a road user the RSU does not drive. HDVs, cyclists, CAVs it does not drive and
+pedestrians on (or stepping onto) a crossing keep their areas with priority:
+their occupancy is predicted from the current state (for an HDV of unknown
+route, every connection of its lane). Each controlled CAV then gets the
+acceleration that reaches its first area no earlier than its slot, bounded by
+car-following to the leader on its path, red signals and its own limits.
+
+The plan is rebuilt every decision from the current state (a rolling horizon);
+a CAV that can no longer stop before its next area keeps going and is planned
+first. All times below are seconds from the decision.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+
+from v2i2v.controllers.base import Command, ControlContext, Controller
+from v2i2v.controllers.kinematics import (
+    IDMParams, accel_to_arrive, accel_to_stop, arrival_speed, idm_accel, stopping_distance, travel_time,
+)
+from v2i2v.sites.conflicts import ConflictMap, LanePath, conflict_map
+from v2i2v.world import Kind, RoadUsers
+
+_STOP_STATES = frozenset("ru")
+_YELLOW_STATES = frozenset("yY")
+
+
+@dataclass(frozen=True)
+class FCFSConfig:
+    """Reservation and prediction settings of :class:`FCFSController`."""
+
+    buffer_s: float = 1.0  # time kept free between two road users' occupancy of one area [s]
+    horizon_s: float = 30.0  # occupancy predicted to start later than this is ignored [s]
+    lookahead_m: float = 150.0  # conflict areas further along the path are not reserved yet [m]
+    stop_margin_m: float = 0.5  # distance kept before a red stop line [m]
+    ped_reach_m: float = 2.0  # a pedestrian this close to a crossing and walking onto it holds it [m]
+    ped_radius_m: float = 0.5  # a pedestrian's extent along the crossing [m]
+    ped_min_speed_mps: float = 0.5  # slowest walking speed assumed for a moving pedestrian [m/s]
+    ped_standing_mps: float = 0.2  # slower than this a pedestrian on a crossing may go either way: it holds all of it [m/s]
+    hdv_exit_accel_mps2: float = 1.0  # acceleration assumed when predicting when an HDV clears an area [m/s^2]
+    max_iterations: int = 30  # slot search steps before falling back to "after everything" [-]
+
+
+@dataclass
+class _Plan:
+    """One controlled CAV's state and path for this decision."""
+
+    vid: str
+    row: int
+    v: float  # speed [m/s]
+    length: float  # [m]
+    v_max: float  # speed cap up to its last conflict area [m/s]
+    path: LanePath | None
+    areas: list[tuple[int, float, float]] = field(default_factory=list)  # (area, front enters, rear leaves) [m]
+    stop_at: float | None = None  # distance to a red stop line [m]
+    leader_gap: float = math.inf  # [m]
+    leader_speed: float = 0.0  # [m/s]
+    committed: bool = False  # cannot stop before its next area
+    slot: float | None = None  # time the front reaches its first not-entered area [s]
+    s_first: float | None = None  # distance to that area [m]
+
+
+class FCFSController(Controller):
+    """First-come-first-served reservation of conflict areas by the RSU."""
+
+    name = "rsu-fcfs"
+    takes_over = True
+
+    def __init__(self, config: FCFSConfig | None = None) -> None:
+        self.config = config or FCFSConfig()
+        self.arrival: dict[str, float] = {}  # CAV id -> time it came under control [s]
+        self.slots: dict[str, float] = {}  # CAV id -> absolute time of its slot at its first area [s]
+        self.reservations: dict[str, list[tuple[str, float, float]]] = {}  # CAV id -> (area id, t_in, t_out) [s, absolute]
+
+    def reset(self, ctx: ControlContext) -> None:
+        super().reset(ctx)
+        self.arrival.clear()
+        self.slots.clear()
+        self.reservations.clear()
+        cav = ctx.site.config.cav
+        self.idm = IDMParams(a_max=cav.accel_mps2, b_comf=cav.decel_mps2, min_gap_m=cav.min_gap_m,
+                             time_headway_s=cav.tau_s)
+        self.map: ConflictMap = conflict_map(ctx.site)
+
+    # -- one decision ------------------------------------------------------------------------
+
+    def act(self, view: RoadUsers, controlled: Sequence[str]) -> dict[str, Command]:
+        now = view.time_s
+        for vid in controlled:
+            self.arrival.setdefault(vid, now)
+        active = set(controlled)
+        for vid in [v for v in self.arrival if v not in active]:
+            del self.arrival[vid]
+            self.slots.pop(vid, None)
+            self.reservations.pop(vid, None)
+
+        rows = view.index()
+        occupancy = self._lane_occupancy(view)
+        signals: dict[str, str] = {}
+        held: dict[int, list[tuple[float, float]]] = {}
+        self._hold_others(view, active, held, signals)
+        self._hold_pedestrians(view, held, signals)
+
+        commands: dict[str, Command] = {}
+        plans = []
+        for vid in controlled:
+            i = rows.get(vid)
+            if i is None:  # not perceived: brake comfortably
+                commands[vid] = Command(-self.ctx.site.config.cav.decel_mps2)
+                continue
+            plans.append(self._plan(vid, i, view, occupancy, signals))
+        plans.sort(key=lambda p: (not p.committed, self.arrival[p.vid], p.s_first or 0.0, p.vid))
+        for plan in plans:
+            self._schedule(plan, held, now)
+            commands[plan.vid] = Command(self._accel(plan))
+        return commands
+
+    # -- road users the RSU does not drive ------------------------------------------------------
+
+    def _lane_occupancy(self, view: RoadUsers) -> dict[str, list[tuple[float, int]]]:
+        """Lane -> (lane position of the front [m], row) of each vehicle on it."""
+        out: dict[str, list[tuple[float, int]]] = {}
+        if not view.lane:
+            return out
+        is_ped = view.kind == Kind.PEDESTRIAN
+        for i, lane in enumerate(view.lane):
+            if lane and not is_ped[i]:
+                out.setdefault(lane, []).append((float(view.lane_pos[i]), i))
+        return out
+
+    def _signal(self, lane: str, cache: dict[str, str]) -> str:
+        if self.ctx.signal_state is None:
+            return "O"
+        if lane not in cache:
+            cache[lane] = self.ctx.signal_state(lane)
+        return cache[lane]
+
+    def _hold_others(self, view: RoadUsers, active: set[str], held: dict, signals: dict) -> None:
+        """Predicted occupancy of every vehicle the RSU does not drive: earliest entry
+        (accelerating), a slow-start exit."""
+        cfg, hdv = self.config, self.ctx.site.config.hdv
+        if not view.lane:
+            return
+        idx, t_from, d_in, d_out, v_in, vmax_in, v_out, vmax_out = [], [], [], [], [], [], [], []
+        routes = self.ctx.cav_routes
+        for i, vid in enumerate(view.ids):
+            lane = view.lane[i]
+            if vid in active or not lane or view.kind[i] == Kind.PEDESTRIAN:
+                continue
+            v = float(view.speed[i])
+            reach = min(cfg.lookahead_m, v * cfg.horizon_s + 0.5 * hdv.accel_mps2 * cfg.horizon_s ** 2)
+            route = routes.get(vid)
+            path = self.map.path(route.edges, lane) if route is not None else None
+            paths = [path] if path is not None else self.map.lane_paths(lane)
+            for p in paths:
+                if not len(p.area_index):
+                    continue
+                s_f = p.front_s(float(view.lane_pos[i]))
+                s_in = p.area_in - s_f
+                s_out = p.area_out - s_f + float(view.length[i])
+                keep = (s_out > 0.0) & (s_in < reach)
+                if not keep.any():
+                    continue
+                if p.entries and p.entries[0][0] - s_f > 0.0 and self._signal(p.entries[0][1], signals) in _STOP_STATES:
+                    continue  # waits at its red light
+                n = int(keep.sum())
+                v_chain = min(p.speeds)
+                idx.append(p.area_index[keep])
+                d_in.append(s_in[keep])
+                d_out.append(s_out[keep])
+                v_in.append(np.full(n, v))
+                vmax_in.append(np.full(n, max(v, p.speeds[0])))
+                v_out.append(np.full(n, min(v, v_chain)))
+                vmax_out.append(np.full(n, v_chain))
+        if not idx:
+            return
+        t_in = travel_time(np.concatenate(d_in), np.concatenate(v_in), hdv.accel_mps2, np.concatenate(vmax_in))
+        t_out = travel_time(np.concatenate(d_out), np.concatenate(v_out), cfg.hdv_exit_accel_mps2,
+                            np.concatenate(vmax_out))
+        for k, a, b in zip(np.concatenate(idx).tolist(), t_in.tolist(), t_out.tolist()):
+            if a <= cfg.horizon_s:
+                held.setdefault(k, []).append((a, max(a, b)))
+
+    def _hold_pedestrians(self, view: RoadUsers, held: dict, signals: dict) -> None:
+        """Pedestrians on a crossing, or within reach of it and walking onto it, hold its areas."""
+        cfg = self.config
+        peds = np.flatnonzero(view.kind == Kind.PEDESTRIAN)
+        if not len(peds) or not self.map.crossings:
+            return
+        xy = view.xy[peds]
+        vel = view.velocity[peds]
+        speed = view.speed[peds]
+        lanes = [view.lane[i] if view.lane else "" for i in peds]
+        r, reach = cfg.ped_radius_m, cfg.ped_reach_m
+        for c in self.map.crossings:
+            rel = xy - c.start
+            s = rel @ c.direction
+            lat = np.abs(rel[:, 0] * c.direction[1] - rel[:, 1] * c.direction[0])
+            near = (lat <= c.width_m / 2 + reach) & (s >= -reach) & (s <= c.length_m + reach)
+            if not near.any():
+                continue
+            vs = vel @ c.direction
+            red = None
+            for j in np.flatnonzero(near):
+                on = lanes[j] == c.lane or (lat[j] <= c.width_m / 2 and 0.0 <= s[j] <= c.length_m)
+                if on and (speed[j] < cfg.ped_standing_mps or abs(vs[j]) < 0.1):
+                    for k, _, _ in c.areas:  # standing on the crossing: may go either way
+                        held.setdefault(k, []).append((0.0, cfg.horizon_s))
+                    continue
+                if not on:
+                    walking_on = (s[j] < 0.0 and vs[j] > 0.1) or (s[j] > c.length_m and vs[j] < -0.1)
+                    if not walking_on:
+                        continue
+                    if red is None:
+                        red = self._signal(c.lane, signals) in _STOP_STATES
+                    if red:
+                        continue
+                vp = max(abs(vs[j]), cfg.ped_min_speed_mps)
+                for k, c_in, c_out in c.areas:
+                    if vs[j] > 0:
+                        if c_out + r < s[j]:
+                            continue
+                        a, b = max(0.0, c_in - r - s[j]) / vp, (c_out + r - s[j]) / vp
+                    else:
+                        if c_in - r > s[j]:
+                            continue
+                        a, b = max(0.0, s[j] - c_out - r) / vp, (s[j] - c_in + r) / vp
+                    if a <= cfg.horizon_s:
+                        held.setdefault(k, []).append((float(a), float(b)))
+
+    # -- controlled CAVs -------------------------------------------------------------------------
+
+    def _plan(self, vid: str, i: int, view: RoadUsers, occupancy: dict, signals: dict) -> _Plan:
+        cfg, cav = self.config, self.ctx.site.config.cav
+        v = float(view.speed[i])
+        length = float(view.length[i])
+        route = self.ctx.cav_routes.get(vid)
+        lane = view.lane[i] if view.lane else ""
+        path = self.map.path(route.edges, lane) if route is not None and lane else None
+        plan = _Plan(vid, i, v, length, cav.max_speed_mps, path)
+        if path is None:
+            return plan
+        s_f = path.front_s(float(view.lane_pos[i]))
+        for k, s_in, s_out in path.areas:
+            a, b = s_in - s_f, s_out - s_f + length
+            if b > 0.0 and a < cfg.lookahead_m:
+                plan.areas.append((k, a, b))
+        # A red (or a yellow it can stop for) ends the plan at the stop line.
+        for s_e, lane0 in path.entries:
+            d = s_e - s_f
+            if d <= 0.0:
+                continue
+            if d > cfg.lookahead_m:
+                break
+            state = self._signal(lane0, signals)
+            if state in _STOP_STATES and stopping_distance(v, cav.emergency_decel_mps2) < d:
+                plan.stop_at = d
+            elif state in _YELLOW_STATES and stopping_distance(v, cav.decel_mps2) < d:
+                plan.stop_at = d
+            if plan.stop_at is not None:
+                plan.areas = [a for a in plan.areas if a[1] < d]
+                break
+        # Speed cap: the slowest lane up to the last area (or the current lane).
+        reach = max((b for _, _, b in plan.areas), default=0.0)
+        v_max = cav.max_speed_mps
+        for start, speed in zip(path.starts, path.speeds):
+            if start - s_f >= reach and start > 0.0:
+                break
+            v_max = min(v_max, speed)
+        plan.v_max = v_max
+        # Leader: the nearest vehicle ahead on the path's lanes.
+        for j, lane_j in enumerate(path.lanes):
+            base = path.starts[j] - s_f
+            if base > cfg.lookahead_m:
+                break
+            best = math.inf
+            for pos, r in occupancy.get(lane_j, ()):
+                if r == i:
+                    continue
+                ahead = base + pos * path.scales[j]
+                if ahead > 0.0:
+                    gap = ahead - float(view.length[r])
+                    if gap < best:
+                        best, plan.leader_speed = gap, float(view.speed[r])
+            if best < math.inf:
+                plan.leader_gap = best
+                break
+        future = [a for _, a, _ in plan.areas if a > 0.0]
+        if future:
+            plan.s_first = min(future)
+            plan.committed = stopping_distance(v, cav.emergency_decel_mps2) > plan.s_first
+        return plan
+
+    def _schedule(self, plan: _Plan, held: dict[int, list[tuple[float, float]]], now: float) -> None:
+        """Give ``plan`` its slot and add its occupancy to ``held``."""
+        cfg, cav = self.config, self.ctx.site.config.cav
+        a_max, b, buf = cav.accel_mps2, cav.decel_mps2, cfg.buffer_s
+        v, vm = plan.v, plan.v_max
+        windows: list[tuple[int, float, float]] = []
+        if plan.s_first is None:
+            for k, _, s_out in plan.areas:
+                windows.append((k, 0.0, travel_time(s_out, v, a_max, vm)))
+        else:
+            s0 = plan.s_first
+            T = travel_time(s0, v, a_max, vm)
+            if plan.leader_gap < math.inf:  # not before the leader's rear has cleared the point
+                behind = s0 + cav.min_gap_m - plan.leader_gap
+                if behind > 0.0:
+                    T = max(T, travel_time(behind, plan.leader_speed, a_max, vm))
+            future = [(k, s_in, s_out) for k, s_in, s_out in plan.areas if s_in > 0.0]
+
+            def occupancy(T: float) -> list[tuple[int, float, float]]:
+                v_arr = arrival_speed(v, s0, T, vm, a_max, b)
+                return [(k, T + travel_time(s_in - s0, v_arr, a_max, vm), T + travel_time(s_out - s0, v_arr, a_max, vm))
+                        for k, s_in, s_out in future]
+
+            occ = occupancy(T)
+            if not plan.committed:
+                for _ in range(cfg.max_iterations):
+                    shift = 0.0
+                    for k, t_in, t_out in occ:
+                        for h_in, h_out in held.get(k, ()):
+                            if t_in < h_out + buf and t_out + buf > h_in:
+                                shift = max(shift, h_out + buf - t_in)
+                    if shift <= 1e-6:
+                        break
+                    T += max(shift, 0.05)
+                    occ = occupancy(T)
+                else:  # no slot found by stepping: after everything it meets
+                    T = max([h_out for k, _, _ in future for _, h_out in held.get(k, ())] + [T]) + buf
+                    occ = occupancy(T)
+            plan.slot = T
+            v_arr = arrival_speed(v, s0, T, vm, a_max, b)
+            for k, s_in, s_out in plan.areas:
+                if s_in <= 0.0:  # already inside: holds it until its rear leaves
+                    windows.append((k, 0.0, T if s_out <= s0 else T + travel_time(s_out - s0, v_arr, a_max, vm)))
+            windows.extend(occ)
+            self.slots[plan.vid] = now + T
+        for k, t_in, t_out in windows:
+            held.setdefault(k, []).append((t_in, t_out))
+        areas = self.map.areas
+        self.reservations[plan.vid] = [(areas[k].id, now + t_in, now + t_out) for k, t_in, t_out in windows]
+
+    def _accel(self, plan: _Plan) -> float:
+        """The command: the slowest of the slot profile, the speed cap, the leader and a red light."""
+        cav, dt = self.ctx.site.config.cav, self.ctx.step_length_s
+        v, vm = plan.v, plan.v_max
+        a = min(cav.accel_mps2, max(-cav.decel_mps2, (vm - v) / dt))
+        if plan.slot is not None and not plan.committed:
+            a = min(a, accel_to_arrive(v, plan.s_first, plan.slot, vm, cav.accel_mps2, cav.decel_mps2, dt))
+        if plan.leader_gap < math.inf:
+            a = min(a, idm_accel(v, max(vm, v), plan.leader_gap, v - plan.leader_speed, self.idm))
+        if plan.stop_at is not None:  # a red light: a standing obstacle just past the stop line
+            gap = plan.stop_at + self.idm.min_gap_m - self.config.stop_margin_m
+            a = min(a, idm_accel(v, max(vm, v), max(gap, 0.0), v, self.idm),
+                    accel_to_stop(v, plan.stop_at - self.config.stop_margin_m, cav.emergency_decel_mps2)
+                    if stopping_distance(v, cav.decel_mps2) >= plan.stop_at - self.config.stop_margin_m else a)
+        return float(min(cav.accel_mps2, max(-cav.emergency_decel_mps2, a)))

@@ -1,0 +1,163 @@
+"""Longitudinal kinematics shared by the controllers: car-following, arrival at a
+point at a chosen time, stopping.
+
+Pure functions of plain numbers. Speeds are in m/s, distances in m, times in s
+from now, accelerations in m/s^2 (negative = braking); a deceleration
+*argument* (``b_comf``, ``b_max``, ``decel``) is a positive magnitude.
+:func:`idm_accel`, :func:`stopping_distance` and :func:`travel_time` also take
+numpy arrays, elementwise.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+_EPS = 1e-9
+
+
+@dataclass(frozen=True)
+class IDMParams:
+    """Intelligent Driver Model parameters."""
+
+    a_max: float = 2.6  # maximum acceleration [m/s^2]
+    b_comf: float = 4.5  # comfortable deceleration (positive) [m/s^2]
+    min_gap_m: float = 2.5  # standstill gap to the leader [m]
+    time_headway_s: float = 1.0  # desired time headway [s]
+    delta: float = 4.0  # free-road acceleration exponent [-]
+
+
+def idm_accel(v, v0, gap, dv, params: IDMParams):
+    """IDM acceleration [m/s^2] of a follower.
+
+    ``v`` own speed [m/s]; ``v0`` desired speed [m/s]; ``gap`` bumper-to-bumper
+    distance to the leader [m] (``inf`` for a free road); ``dv`` approach rate
+    ``v - v_leader`` [m/s]. A gap at or below zero gives a very large
+    deceleration: the caller bounds the result by its physical limits.
+    """
+    p = params
+    v = np.asarray(v, dtype=float)
+    gap = np.asarray(gap, dtype=float)
+    free = 1.0 - (np.maximum(v, 0.0) / np.maximum(v0, _EPS)) ** p.delta
+    s_star = p.min_gap_m + np.maximum(0.0, v * p.time_headway_s + v * dv / (2.0 * math.sqrt(p.a_max * p.b_comf)))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        interaction = np.where(np.isfinite(gap), (s_star / np.maximum(gap, 1e-3)) ** 2, 0.0)
+    a = p.a_max * (free - interaction)
+    return float(a) if a.ndim == 0 else a
+
+
+def stopping_distance(v, decel, reaction_s=0.0):
+    """Distance [m] to stop from speed ``v`` [m/s] braking at ``decel`` [m/s^2, > 0]
+    after a reaction time ``reaction_s`` [s] at constant speed."""
+    v = np.maximum(np.asarray(v, dtype=float), 0.0)
+    d = v * reaction_s + v * v / (2.0 * decel)
+    return float(d) if d.ndim == 0 else d
+
+
+def accel_to_stop(v: float, distance: float, b_max: float) -> float:
+    """Constant acceleration [m/s^2, <= 0] that stops from ``v`` [m/s] exactly
+    ``distance`` [m] ahead, no harder than ``b_max`` [m/s^2, > 0].
+
+    Returns 0 at standstill and ``-b_max`` when the point is reached or passed.
+    """
+    if v <= 0.0:
+        return 0.0
+    if distance <= _EPS:
+        return -b_max
+    return max(-b_max, -v * v / (2.0 * distance))
+
+
+def travel_time(distance, v, a_max, v_max):
+    """Time [s] to cover ``distance`` [m] from speed ``v`` [m/s], accelerating at
+    ``a_max`` [m/s^2] up to ``v_max`` [m/s] and cruising after.
+
+    A vehicle already above ``v_max`` cruises at its own speed (the optimistic,
+    earliest reading). Zero or negative distances take no time; a vehicle at rest
+    that cannot accelerate never arrives (``inf``).
+    """
+    if np.ndim(distance) == 0 and np.ndim(v) == 0 and np.ndim(a_max) == 0 and np.ndim(v_max) == 0:
+        return _travel_time_scalar(float(distance), float(v), float(a_max), float(v_max))
+    d = np.maximum(np.asarray(distance, dtype=float), 0.0)
+    v = np.maximum(np.asarray(v, dtype=float), 0.0)
+    a = np.maximum(np.asarray(a_max, dtype=float), _EPS)
+    vm = np.maximum(np.asarray(v_max, dtype=float), v)
+    d_acc = (vm * vm - v * v) / (2.0 * a)
+    t_acc = (np.sqrt(v * v + 2.0 * a * d) - v) / a
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t_cruise = (vm - v) / a + (d - d_acc) / vm
+    t = np.where(d <= d_acc, t_acc, t_cruise)
+    t = np.where(d <= 0.0, 0.0, t)
+    return float(t) if t.ndim == 0 else t
+
+
+def _travel_time_scalar(d: float, v: float, a: float, vm: float) -> float:
+    if d <= 0.0:
+        return 0.0
+    v = max(v, 0.0)
+    a = max(a, _EPS)
+    vm = max(vm, v)
+    d_acc = (vm * vm - v * v) / (2.0 * a)
+    if d <= d_acc:
+        return (math.sqrt(v * v + 2.0 * a * d) - v) / a
+    return (vm - v) / a + (d - d_acc) / vm if vm > 0.0 else math.inf
+
+
+def _arrival(v: float, distance: float, t_arrive: float, v_max: float, a_max: float, b_comf: float,
+             dt: float | None) -> tuple[float, float]:
+    """(acceleration now, speed at the point) of the profile :func:`accel_to_arrive` follows."""
+    d, T = distance, t_arrive
+    v = max(v, 0.0)
+    step = (lambda target: (target - v) / dt) if dt else (lambda target: math.inf if target > v else -math.inf)
+    to_limit = min(a_max, max(-b_comf, step(v_max)))
+    if d <= _EPS:
+        if T > 1e-6:  # at the point too early: hold at standstill
+            return (-v / dt if dt else -b_comf) if v > 0.0 else 0.0, 0.0
+        return to_limit, v
+    t_early = travel_time(d, v, a_max, v_max)
+    if T <= t_early + 1e-6:
+        # Cannot be early: go as fast as allowed.
+        v_arr = min(max(v_max, v), math.sqrt(v * v + 2.0 * a_max * d))
+        return to_limit, v_arr
+    if v < v_max and T <= 2.0 * d / (v_max + v):
+        # Accelerate gently to v_max, then cruise, passing the point at T.
+        return min(a_max, (v_max - v) ** 2 / (2.0 * (v_max * T - d))), v_max
+    if v * T <= d:
+        # Constant acceleration, arriving at T below v_max.
+        return 2.0 * (d - v * T) / (T * T), 2.0 * d / T - v
+    # Too early at the current speed: brake at b_comf to a cruise speed v_c that arrives at T.
+    b = b_comf
+    disc = (v - b * T) ** 2 + 2.0 * b * d - v * v
+    v_c = (v - b * T) + math.sqrt(disc) if disc >= 0.0 else -1.0
+    if v_c >= 0.0:
+        return max(-b, step(v_c)), v_c
+    # Even b_comf cannot wait that long: stop at the point (harder than b_comf).
+    return -v * v / (2.0 * d), 0.0
+
+
+def accel_to_arrive(v: float, distance: float, t_arrive: float, v_max: float, a_max: float, b_comf: float,
+                    dt: float | None = None) -> float:
+    """Acceleration now [m/s^2] so a vehicle at ``v`` [m/s] reaches a point
+    ``distance`` [m] ahead no earlier than ``t_arrive`` [s from now].
+
+    The profile, re-evaluated every step, is the first that applies of:
+
+    - the point cannot be reached by ``t_arrive``: accelerate at ``a_max`` up to ``v_max``;
+    - accelerate gently, then cruise at ``v_max``, passing the point at ``t_arrive``;
+    - constant acceleration arriving at ``t_arrive`` below ``v_max``;
+    - brake at ``b_comf`` [m/s^2, > 0] to a lower cruise speed that arrives at ``t_arrive``;
+    - stop exactly at the point (needs more than ``b_comf``: the caller bounds it by the
+      vehicle's emergency deceleration), then creep in at ``t_arrive``;
+
+    at the point before ``t_arrive`` it brakes to a standstill and holds.
+
+    With ``dt`` [s] (the step the command holds for) a target speed is approached
+    without overshoot in that step.
+    """
+    return _arrival(v, distance, t_arrive, v_max, a_max, b_comf, dt)[0]
+
+
+def arrival_speed(v: float, distance: float, t_arrive: float, v_max: float, a_max: float, b_comf: float) -> float:
+    """Speed [m/s] at the point under the profile of :func:`accel_to_arrive` (same arguments)."""
+    return _arrival(v, distance, t_arrive, v_max, a_max, b_comf, None)[1]

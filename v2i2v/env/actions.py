@@ -1,0 +1,97 @@
+"""From a policy's action to the command a CAV receives over the V2I downlink.
+
+Action per controlled CAV: ``[a_long, a_lat]`` in [-1, 1]^2.
+
+- ``a_long`` -> acceleration. ``"piecewise"`` (the default): two linear pieces meeting at
+  0 -> 0 m/s^2 (hold speed), -1 -> -emergency_decel_mps2, +1 -> +accel_mps2 of the CAV
+  type. ``"affine"``: one line from -emergency_decel at -1 to +accel at +1, so 0 maps to
+  (accel - emergency_decel) / 2 (-3.2 m/s^2 with the default CAV). The piecewise map
+  keeps "do nothing" at 0, which a learning policy starts near.
+- ``a_lat`` -> lateral intent: below -1/3 left, above +1/3 right, else keep lane,
+  executed as :attr:`Command.lane_change` only where the target lane exists and
+  admits the CAV (an internal junction lane has no neighbour). SUMO's lane index 0 is
+  the kerb lane, and ``lane_change`` +1 moves towards the median. In a left-hand net
+  (every bundled site: Japan) the kerb is on the left, so *left* = towards the kerb =
+  ``lane_change`` -1 and *right* = towards the median = +1; in a right-hand net the
+  other way round.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import Literal, Mapping, Sequence
+
+import numpy as np
+
+from v2i2v.controllers.base import Command, Controller
+from v2i2v.world import RoadUsers
+
+AccelMapping = Literal["piecewise", "affine"]
+LANE_THRESHOLD = 1.0 / 3.0
+"""|a_lat| beyond this asks for a lane change [-]."""
+
+
+def accel_of(a_long: float, accel_mps2: float, emergency_decel_mps2: float,
+             mapping: AccelMapping = "piecewise") -> float:
+    """Acceleration [m/s^2] of normalised ``a_long`` (clipped to [-1, 1])."""
+    a = float(np.clip(a_long, -1.0, 1.0))
+    if mapping == "affine":
+        return -emergency_decel_mps2 + (a + 1.0) / 2.0 * (accel_mps2 + emergency_decel_mps2)
+    return a * accel_mps2 if a >= 0.0 else a * emergency_decel_mps2
+
+
+def lateral_intent(a_lat: float) -> int:
+    """-1 left, 0 keep, +1 right (driver's view) of normalised ``a_lat``."""
+    if a_lat < -LANE_THRESHOLD:
+        return -1
+    if a_lat > LANE_THRESHOLD:
+        return 1
+    return 0
+
+
+def is_lefthand(net_file: Path) -> bool:
+    """Whether a SUMO net was built for left-hand traffic (``<net ... lefthand="true">``)."""
+    with open(net_file, encoding="utf-8") as f:
+        head = f.read(65536)
+    match = re.search(r"<net\s[^>]*>", head)
+    return bool(match and re.search(r'\blefthand="(true|1)"', match.group(0)))
+
+
+def lane_change_of(intent: int, lane_id: str, net, lefthand: bool, vclass: str = "passenger") -> int:
+    """``Command.lane_change`` for a lateral ``intent`` (-1 left, +1 right) of a vehicle on
+    ``lane_id``: 0 where there is no such lane for ``vclass``."""
+    if intent == 0 or not lane_id or lane_id.startswith(":"):
+        return 0
+    edge_id, _, index = lane_id.rpartition("_")
+    if not net.hasEdge(edge_id):
+        return 0
+    delta = -intent if lefthand else intent
+    target = int(index) + delta
+    lanes = net.getEdge(edge_id).getLanes()
+    if not 0 <= target < len(lanes) or not lanes[target].allows(vclass):
+        return 0
+    return delta
+
+
+class ExternalController(Controller):
+    """The controller an environment drives: ``act`` returns the commands the env set before
+    stepping. A controlled CAV the env gave no command gets none, and the co-simulation
+    falls back to its minimum-risk manoeuvre once its last command is stale."""
+
+    name = "external"
+    takes_over = True
+
+    def __init__(self) -> None:
+        self.commands: dict[str, Command] = {}
+
+    def reset(self, ctx) -> None:
+        super().reset(ctx)
+        self.commands = {}
+
+    def set(self, commands: Mapping[str, Command]) -> None:
+        """The commands to send at the next decision."""
+        self.commands = dict(commands)
+
+    def act(self, view: RoadUsers, controlled: Sequence[str]) -> dict[str, Command]:
+        return {vid: self.commands[vid] for vid in controlled if vid in self.commands}

@@ -1,0 +1,377 @@
+"""Per-passage safety and efficiency metrics of CAVs (DESIGN.md, "Metrics").
+
+A *passage* is one CAV's trip over the site network, from its departure to its
+arrival (or its removal after a collision). :class:`PassageTracker` follows
+every open passage from ground-truth :class:`~v2i2v.world.RoadUsers` snapshots,
+once per simulation step, and turns it into a :class:`PassageMetrics` when it
+ends. The runner drives it::
+
+    tracker.start(vid, t)                      # CAV departed
+    events = tracker.update(users, collisions) # after every step
+    tracker.add_fallback(vid)                  # stale V2I command, onboard fallback
+    metrics = tracker.finish(vid, t)           # CAV arrived or was removed
+
+Definitions (the per-pair geometry is in :mod:`v2i2v.metrics.geometry`):
+
+- TTC: constant-velocity projection of both footprints (translation only);
+  time until they first overlap; ``inf`` if never within ``ttc_horizon_s``.
+  Only foes whose centre is within ``range_m`` of the CAV are evaluated.
+- Conflict: a (CAV, foe) pair whose TTC falls below ``ttc_conflict_s``, or
+  that collides; counted once per pair per passage.
+- DRAC of a pair: closing_speed^2 / (2 gap) (gap between footprints). A pair
+  counts as *closing* when its centre distance shrinks and, with
+  ``drac_collision_course`` (the default), its TTC is finite: two cars
+  passing each other on parallel lanes close in on each other without being
+  on a collision course, and would otherwise report large decelerations
+  nobody needs. Per step the CAV's DRAC is the max over its closing foes
+  (the most demanding one); the passage's ``drac_mean`` is the mean of that
+  per-step value over the steps that have a closing foe, ``drac_max`` the max.
+- PET: per conflict area, the time between the first road user's footprint
+  leaving it and the second one's entering it, for pairs within
+  ``pet_window_s``; a passage's ``min_pet_s`` is the smallest PET in which
+  its CAV is first or second. Entry and exit are detected in the step
+  snapshots (the first snapshot inside, the first one outside again) and
+  placed inside that step by extrapolating the footprint's motion back to its
+  contact with the area's convex hull (exact for straight motion through a
+  convex area; never off by more than one step). Two users that enter an
+  area from the same lane are a lead/follow pair on one path, not a crossing,
+  and give no PET (the exclusion SUMO's SSM device makes too). A PET is
+  credited to the passages open when the second user enters.
+- Pedestrian stopping distance: the first time in the passage that the CAV
+  comes to a stop (speed drops below ``stop_speed_mps``) with a pedestrian
+  ahead of it (centre between 0 and ``ped_stop_search_m`` in front of the
+  front bumper, within ``ped_stop_lateral_m`` of its centre line), the distance
+  from the front bumper (the footprint's front edge) to the nearest such
+  pedestrian's footprint.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+from typing import Sequence
+
+import numpy as np
+import shapely
+
+from v2i2v.metrics.geometry import closing_speed, contact_interval, drac, pairwise_gap, pairwise_ttc_and_gap
+from v2i2v.sim.simulation import Collision
+from v2i2v.world import Kind, RoadUsers, footprints
+
+ENDINGS = ("arrived", "collision", "timeout")
+"""How a passage ends: the CAV arrived, was removed after a collision, or the run gave up on it."""
+
+
+@dataclass(frozen=True)
+class MetricsConfig:
+    """Thresholds and ranges of the passage metrics."""
+
+    ttc_conflict_s: float = 1.5  # a pair with TTC below this is a conflict [s]
+    range_m: float = 50.0  # foes whose centre is farther from the CAV are not evaluated [m]
+    ttc_horizon_s: float = 10.0  # TTCs beyond this count as infinite [s]
+    stop_speed_mps: float = 0.1  # below this speed a vehicle is stopped [m/s]
+    ped_stop_search_m: float = 30.0  # how far ahead of the front bumper a stop's pedestrian is looked for [m]
+    ped_stop_lateral_m: float = 3.0  # how far off the CAV's centre line that pedestrian may be [m]
+    pet_window_s: float = 10.0  # only an exit and an entry this close in time make a PET [s]
+    drac_collision_course: bool = True  # DRAC only for closing pairs with a finite TTC [-]
+
+    def __post_init__(self) -> None:
+        for name in ("ttc_conflict_s", "range_m", "ttc_horizon_s", "ped_stop_search_m",
+                     "ped_stop_lateral_m", "pet_window_s"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
+        if self.stop_speed_mps < 0:
+            raise ValueError(f"stop_speed_mps must be >= 0, got {self.stop_speed_mps}")
+
+
+@dataclass(frozen=True)
+class PassageMetrics:
+    """The metrics of one finished CAV passage."""
+
+    vehicle_id: str  # the CAV
+    depart_s: float  # departure time [s]
+    arrive_s: float  # arrival (or removal) time [s]
+    travel_time_s: float  # arrive_s - depart_s [s]
+    zone_time_s: float  # time with the centre inside the RSU zone [s]
+    stop_time_s: float  # time at speed < stop_speed_mps [s]
+    conflicts: int  # distinct foes in conflict with the CAV (TTC < ttc_conflict_s, or collided) [-]
+    collisions: int  # distinct foes the CAV collided with [-]
+    min_ttc_s: float  # smallest TTC against any foe in range [s]; inf if never on a collision course; 0 on collision
+    min_pet_s: float  # smallest PET in a conflict area with the CAV in it [s]; NaN if none
+    drac_mean: float  # mean over steps with a closing foe of the step's max DRAC [m/s^2]; NaN if none
+    drac_max: float  # max DRAC [m/s^2]; NaN if never a closing foe
+    ped_stop_distance_m: float  # front bumper to pedestrian at the first stop for one [m]; NaN if none
+    fallbacks: int  # stale-command fallbacks to the onboard stack [-]
+    ended_by: str  # how it ended, one of ENDINGS
+
+    def namespaced(self) -> dict[str, float | int | str]:
+        """The metrics under namespaced keys (``safety/...``, ``traffic/...``) for logs."""
+        d = asdict(self)
+        out: dict[str, float | int | str] = {"passage/vehicle_id": d.pop("vehicle_id"),
+                                             "passage/ended_by": d.pop("ended_by")}
+        for key in ("depart_s", "arrive_s", "travel_time_s", "zone_time_s", "stop_time_s"):
+            out[f"traffic/{key}"] = d.pop(key)
+        out.update({f"safety/{k}": v for k, v in d.items()})
+        return out
+
+
+@dataclass(frozen=True)
+class MetricEvent:
+    """An abnormal event of a passage, logged the first time it happens for a pair."""
+
+    time_s: float  # simulation time [s]
+    kind: str  # "conflict" or "collision"
+    vehicle_id: str  # the CAV
+    other_id: str  # the foe
+    x: float  # CAV centre x (last known if SUMO removed it) [m]
+    y: float  # CAV centre y [m]
+    ttc_s: float  # TTC at the event [s]; 0 for a collision
+    gap_m: float  # footprint gap at the event [m]; NaN if a vehicle is gone
+    closing_speed_mps: float  # centre closing speed at the event [m/s]; NaN if unknown
+
+
+@dataclass
+class _Passage:
+    vid: str
+    depart_s: float
+    zone_time_s: float = 0.0
+    stop_time_s: float = 0.0
+    conflict_foes: set[str] = field(default_factory=set)
+    collision_foes: set[str] = field(default_factory=set)
+    min_ttc_s: float = math.inf
+    min_pet_s: float = math.nan
+    drac_sum: float = 0.0
+    drac_steps: int = 0
+    drac_max: float = math.nan
+    ped_stop_distance_m: float = math.nan
+    fallbacks: int = 0
+    stopped: bool = False
+    xy: tuple[float, float] = (math.nan, math.nan)
+
+
+class PassageTracker:
+    """Follows every open CAV passage, step by step, and computes its :class:`PassageMetrics`.
+
+    ``conflict_areas`` are the polygons where paths cross or merge (for PET);
+    ``zone_xy`` and ``zone_radius_m`` the RSU service area; ``step_length_s``
+    the time each :meth:`update` stands for.
+    """
+
+    def __init__(
+        self,
+        config: MetricsConfig,
+        conflict_areas: Sequence[shapely.Polygon],
+        zone_xy: np.ndarray | Sequence[float],
+        zone_radius_m: float,
+        step_length_s: float,
+    ) -> None:
+        if not step_length_s > 0:
+            raise ValueError(f"step_length_s must be positive, got {step_length_s}")
+        self.config = config
+        self.zone_xy = np.asarray(zone_xy, dtype=float).reshape(2)
+        self.zone_radius_m = float(zone_radius_m)
+        self.step_length_s = float(step_length_s)
+        self._areas = np.array(list(conflict_areas), dtype=object)
+        if len(self._areas) and shapely.is_empty(self._areas).any():
+            raise ValueError("conflict_areas holds an empty geometry")
+        shapely.prepare(self._areas)
+        # convex hull vertices of each area, to place entries and exits inside their step
+        self._hulls = [shapely.get_coordinates(shapely.convex_hull(g)) for g in self._areas]
+        self._passages: dict[str, _Passage] = {}
+        # per area: users inside now (id -> lane they entered from) and recent exits (id, time, lane)
+        self._inside: list[dict[str, str]] = [{} for _ in self._areas]
+        self._exits: list[list[tuple[str, float, str]]] = [[] for _ in self._areas]
+
+    @property
+    def open_ids(self) -> tuple[str, ...]:
+        """CAVs with an open passage."""
+        return tuple(self._passages)
+
+    def start(self, vid: str, time_s: float) -> None:
+        """Open the passage of CAV ``vid``, departed at ``time_s``."""
+        if vid in self._passages:
+            raise ValueError(f"passage of {vid!r} is already open")
+        self._passages[vid] = _Passage(vid=vid, depart_s=float(time_s))
+
+    def add_fallback(self, vid: str) -> None:
+        """Count a fallback of CAV ``vid`` to its onboard stack."""
+        self._passage(vid).fallbacks += 1
+
+    def finish(self, vid: str, time_s: float, ended_by: str | None = None) -> PassageMetrics:
+        """Close the passage of ``vid`` at ``time_s`` and return its metrics.
+
+        ``ended_by`` is one of :data:`ENDINGS`; left out, it is "collision" if
+        the tracker saw the CAV collide and "arrived" otherwise (SUMO lists a
+        vehicle it removed after a collision among the arrived ones, so the
+        runner need not tell the two apart).
+        """
+        p = self._passage(vid)
+        if ended_by is None:
+            ended_by = "collision" if p.collision_foes else "arrived"
+        if ended_by not in ENDINGS:
+            raise ValueError(f"ended_by must be one of {', '.join(ENDINGS)}; got {ended_by!r}")
+        del self._passages[vid]
+        return PassageMetrics(
+            vehicle_id=vid,
+            depart_s=p.depart_s,
+            arrive_s=float(time_s),
+            travel_time_s=float(time_s) - p.depart_s,
+            zone_time_s=p.zone_time_s,
+            stop_time_s=p.stop_time_s,
+            conflicts=len(p.conflict_foes),
+            collisions=len(p.collision_foes),
+            min_ttc_s=p.min_ttc_s,
+            min_pet_s=p.min_pet_s,
+            drac_mean=p.drac_sum / p.drac_steps if p.drac_steps else math.nan,
+            drac_max=p.drac_max,
+            ped_stop_distance_m=p.ped_stop_distance_m,
+            fallbacks=p.fallbacks,
+            ended_by=ended_by,
+        )
+
+    def update(self, users: RoadUsers, collisions: Sequence[Collision] = ()) -> list[MetricEvent]:
+        """Account one step: ``users`` is the ground truth after it, ``collisions`` SUMO's report of it."""
+        t = float(users.time_s)
+        events: list[MetricEvent] = []
+        index = users.index()
+        ego = [(vid, index[vid]) for vid in self._passages if vid in index]
+        fp = footprints(users.xy, users.heading, users.length, users.width)  # (n, 4, 2)
+        if ego:
+            self._update_ego(users, fp, ego, t, events)
+        for c in collisions:
+            self._collision(c, users, index, t, events)
+        if len(self._areas):
+            self._update_pet(users, fp, index, t)
+        return events
+
+    def _passage(self, vid: str) -> _Passage:
+        try:
+            return self._passages[vid]
+        except KeyError:
+            raise KeyError(f"no open passage for {vid!r}") from None
+
+    def _update_ego(self, users: RoadUsers, fp: np.ndarray, ego: list[tuple[str, int]], t: float,
+                    events: list[MetricEvent]) -> None:
+        cfg = self.config
+        rows = np.array([r for _, r in ego])
+        vel = users.velocity  # (n, 2)
+        xy = users.xy
+        centre_dist = np.linalg.norm(xy[None] - xy[rows][:, None], axis=-1)  # (e, n)
+        foe = centre_dist <= cfg.range_m
+        foe[np.arange(len(rows)), rows] = False
+        ttc, gap = pairwise_ttc_and_gap(fp[rows], vel[rows], fp, vel, cfg.ttc_horizon_s)  # (e, n) each
+        ttc = np.where(foe, ttc, np.inf)
+        closing = closing_speed(xy[rows], vel[rows], xy, vel)  # (e, n)
+        closing_pair = foe & (closing > 0)
+        if cfg.drac_collision_course:
+            closing_pair &= np.isfinite(ttc)
+        d = np.where(closing_pair, drac(closing, gap), np.nan)  # (e, n)
+        in_zone = np.linalg.norm(xy[rows] - self.zone_xy, axis=1) <= self.zone_radius_m
+        stopped = users.speed[rows] < cfg.stop_speed_mps
+        row_ttc = ttc.min(axis=1, initial=np.inf)  # (e,)
+        step_drac = np.where(np.isfinite(d), d, -np.inf).max(axis=1, initial=-np.inf)  # (e,) most demanding foe
+        conflict_k, conflict_j = np.nonzero(ttc < cfg.ttc_conflict_s)
+        peds = np.flatnonzero(users.kind == Kind.PEDESTRIAN)
+        for k, (vid, row) in enumerate(ego):
+            p = self._passages[vid]
+            p.xy = (float(xy[row, 0]), float(xy[row, 1]))
+            if in_zone[k]:
+                p.zone_time_s += self.step_length_s
+            if stopped[k]:
+                if not p.stopped and math.isnan(p.ped_stop_distance_m) and len(peds):
+                    p.ped_stop_distance_m = self._ped_ahead_distance(users, row, peds)
+                p.stop_time_s += self.step_length_s
+            p.stopped = bool(stopped[k])
+            p.min_ttc_s = min(p.min_ttc_s, float(row_ttc[k]))
+            if step_drac[k] > -np.inf:
+                p.drac_sum += float(step_drac[k])
+                p.drac_steps += 1
+                p.drac_max = float(step_drac[k]) if math.isnan(p.drac_max) else max(p.drac_max, float(step_drac[k]))
+        for k, j in zip(conflict_k, conflict_j):
+            vid = ego[k][0]
+            p, other = self._passages[vid], users.ids[j]
+            if other not in p.conflict_foes:
+                p.conflict_foes.add(other)
+                events.append(MetricEvent(t, "conflict", vid, other, p.xy[0], p.xy[1],
+                                          float(ttc[k, j]), float(gap[k, j]), float(closing[k, j])))
+
+    def _ped_ahead_distance(self, users: RoadUsers, row: int, peds: np.ndarray) -> float:
+        """Front bumper of ``row`` to the nearest pedestrian ahead of it [m]; NaN if none is."""
+        cfg = self.config
+        h = np.array([math.cos(users.heading[row]), math.sin(users.heading[row])])
+        left = np.array([-h[1], h[0]])
+        front = users.xy[row] + h * users.length[row] / 2
+        rel = users.xy[peds] - front  # (p, 2)
+        along, lateral = rel @ h, rel @ left
+        ahead = peds[(along >= 0) & (along <= cfg.ped_stop_search_m) & (np.abs(lateral) <= cfg.ped_stop_lateral_m)]
+        if not ahead.size:
+            return math.nan
+        # the front edge as a zero-length box: its distance to a footprint is the bumper's distance
+        bumper = footprints(front[None], users.heading[row:row + 1], np.zeros(1), users.width[row:row + 1])
+        ped_fp = footprints(users.xy[ahead], users.heading[ahead], users.length[ahead], users.width[ahead])
+        return float(pairwise_gap(bumper, ped_fp).min())
+
+    def _collision(self, c: Collision, users: RoadUsers, index: dict[str, int], t: float,
+                   events: list[MetricEvent]) -> None:
+        for vid, other in ((c.collider, c.victim), (c.victim, c.collider)):
+            p = self._passages.get(vid)
+            if p is None:
+                continue
+            if vid in index:
+                row = index[vid]
+                p.xy = (float(users.xy[row, 0]), float(users.xy[row, 1]))
+            p.min_ttc_s = 0.0
+            if other not in p.conflict_foes:
+                p.conflict_foes.add(other)
+                events.append(MetricEvent(t, "conflict", vid, other, p.xy[0], p.xy[1], 0.0, math.nan, math.nan))
+            if other not in p.collision_foes:
+                p.collision_foes.add(other)
+                events.append(MetricEvent(t, "collision", vid, other, p.xy[0], p.xy[1], 0.0, math.nan, math.nan))
+
+    def _update_pet(self, users: RoadUsers, fp: np.ndarray, index: dict[str, int], t: float) -> None:
+        window, dt = self.config.pet_window_s, self.step_length_s
+        polys = shapely.polygons(fp)  # (n,)
+        inside_now = shapely.intersects(self._areas[:, None], polys[None, :])  # (areas, n)
+        lanes = users.lane if users.lane else ("",) * len(users)
+        vel = None
+        for a, inside in enumerate(self._inside):
+            now = {users.ids[j]: j for j in np.flatnonzero(inside_now[a])}
+            entered = [(uid, j) for uid, j in now.items() if uid not in inside]
+            left = [uid for uid in inside if uid not in now]
+            exits = [e for e in self._exits[a] if t - e[1] <= window]
+            # a user that vanished inside the area never left it: drop it without an exit
+            moved = [(uid, index[uid]) for uid in left if uid in index]
+            for uid in left:
+                if uid not in index:
+                    del inside[uid]
+            if moved or entered:
+                vel = users.velocity if vel is None else vel
+                rows = np.array([j for _, j in moved + entered])
+                t_in, t_out = contact_interval(fp[rows], vel[rows], self._hulls[a])
+                for k, (uid, _) in enumerate(moved):
+                    exits.append((uid, t + _within_step(t_out[k], dt), inside.pop(uid)))
+                for k, (uid, j) in enumerate(entered, start=len(moved)):
+                    t_enter = t + _within_step(t_in[k], dt)
+                    lane = inside[uid] = lanes[j]
+                    for other, t_exit, other_lane in exits:
+                        if other == uid or (lane and lane == other_lane) or t_enter - t_exit > window:
+                            continue
+                        self._record_pet(uid, other, max(t_enter - t_exit, 0.0))
+            self._exits[a] = exits
+
+    def _record_pet(self, a: str, b: str, pet_s: float) -> None:
+        for vid in (a, b):
+            p = self._passages.get(vid)
+            if p is not None and not pet_s >= p.min_pet_s:  # NaN-aware min
+                p.min_pet_s = pet_s
+
+
+def _within_step(dt_event: float, step_s: float) -> float:
+    """An event time relative to the snapshot, extrapolated back, kept inside the step it happened in."""
+    return float(np.clip(dt_event, -step_s, 0.0)) if np.isfinite(dt_event) else 0.0
+
+
+def cumulative_conflict_rate(conflicts_per_passage: Sequence[int] | np.ndarray) -> np.ndarray:
+    """R_conf(n) = N_conf_total(n) / n over the first n passages, for n = 1..N."""
+    c = np.asarray(conflicts_per_passage, dtype=float)
+    return np.cumsum(c) / np.arange(1, len(c) + 1)

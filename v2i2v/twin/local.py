@@ -1,0 +1,129 @@
+"""The RSU's local digital twin: what the RSU and each CAV perceive, fused.
+
+Every perception tick the twin computes, against the site's buildings, what
+the RSU's LiDAR and each CAV's onboard LiDAR see (and what each HDV driver
+sees); turns those into detections delayed by the perception latency; sends
+each CAV's report to the RSU over the V2I uplink (delayed like every
+message); fuses the RSU's own detections with the reports that have arrived;
+broadcasts the fused list over the downlink (for cooperative perception);
+and hides from each HDV's junction model the foes its driver cannot see.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Sequence
+from typing import Any
+
+import numpy as np
+
+from v2i2v.channel.v2i import ChannelConfig, V2IChannel
+from v2i2v.perception import (
+    IgnoreIdsCache,
+    LatencyBuffer,
+    Perception,
+    SensorConfig,
+    apply_ignore_ids,
+    cav_report,
+    detect,
+    driver_eyes,
+    fuse,
+    hidden_foes,
+    onboard_lidar,
+    rsu_lidar,
+)
+from v2i2v.sim.simulation import steps_of
+from v2i2v.sites.site import Site
+from v2i2v.world import RoadUsers
+
+
+@dataclass(frozen=True)
+class PerceptionConfig:
+    """Sensors and the perception schedule."""
+
+    enabled: bool = True  # False: controllers see ground truth (no occlusion, no latency)
+    interval_s: float = 0.1  # perception tick [s]
+    rsu: SensorConfig = field(default_factory=rsu_lidar)  # the RSU's LiDAR (range from site.yaml)
+    onboard: SensorConfig = field(default_factory=onboard_lidar)  # each CAV's LiDAR
+    driver: SensorConfig = field(default_factory=driver_eyes)  # an HDV driver's sight
+    hdv_blindness: bool = True  # hide unseen foes from HDVs' junction model (junctionModel.ignoreIDs)
+    report_max_age_s: float = 0.5  # a CAV report older than this is dropped from fusion [s]
+
+
+class LocalTwin:
+    """Per-tick perception, uplink reports and fusion for one run."""
+
+    def __init__(self, site: Site, config: PerceptionConfig, uplink: ChannelConfig, broadcast: ChannelConfig,
+                 step_length_s: float, rng: np.random.Generator) -> None:
+        self.config = config
+        self.step_length_s = step_length_s
+        self.every = max(1, steps_of(config.interval_s, step_length_s, "perception interval"))
+        rsu_cfg = dataclasses.replace(config.rsu, range_m=site.config.rsu.lidar_range_m)
+        self.perception = Perception.from_site(site, onboard=config.onboard, driver=config.driver, rsu=rsu_cfg)
+        self.rsu_cfg = rsu_cfg
+        self.rng = rng
+        self.uplink: V2IChannel[RoadUsers] = V2IChannel(uplink, step_length_s, np.random.default_rng(rng.integers(2**32)))
+        self.broadcast: V2IChannel[RoadUsers] = V2IChannel(broadcast, step_length_s,
+                                                           np.random.default_rng(rng.integers(2**32)))
+        self._rsu_buffer: LatencyBuffer[RoadUsers] = LatencyBuffer(rsu_cfg.latency_s, step_length_s)
+        self._onboard_buffers: dict[str, LatencyBuffer[RoadUsers]] = {}
+        self._reports: dict[str, RoadUsers] = {}
+        self._broadcast_view: RoadUsers | None = None
+        self._ignore = IgnoreIdsCache()
+        self._ticks = 0
+        self.rsu_first_seen: dict[str, float] = {}  # road user id -> first time the RSU saw it [s]
+        self.onboard_first_seen: dict[tuple[str, str], float] = {}  # (CAV, road user) -> first time [s]
+        self.fused: RoadUsers = RoadUsers.empty()
+        self.now = 0.0
+
+    def tick(self, users: RoadUsers, api: Any, hdv_ids: Sequence[str] = ()) -> None:
+        """Sense (on a perception tick), move reports over the links, refresh the fused view.
+
+        ``hdv_ids`` are the human-driven vehicles whose drivers' sight hides foes
+        from SUMO's junction model.
+        """
+        now = self.now = users.time_s
+        if self._ticks % self.every == 0:
+            self._sense(users, now, api, hdv_ids if self.config.hdv_blindness else ())
+        self._ticks += 1
+        for msg in self.uplink.deliver(now):
+            self._reports[msg.sender] = msg.payload
+        for msg in self.broadcast.deliver(now):
+            self._broadcast_view = msg.payload
+        present = set(users.ids)
+        for cav in [c for c, r in self._reports.items() if c not in present or now - r.time_s > self.config.report_max_age_s]:
+            del self._reports[cav]
+        own = self._rsu_buffer.get(now)
+        self.fused = fuse(own if own is not None else RoadUsers.empty(now), list(self._reports.values()))
+
+    def _sense(self, users: RoadUsers, now: float, api: Any, hdv_ids: Sequence[str]) -> None:
+        cav_ids = [users.ids[i] for i in np.flatnonzero(users.is_cav)]
+        index = users.index()
+        hdv_ids = [h for h in hdv_ids if h in index]
+        views = self.perception.sense(users, cav_ids=cav_ids, hdv_ids=hdv_ids)
+        for j in np.flatnonzero(views.rsu):
+            self.rsu_first_seen.setdefault(users.ids[j], now)
+        self._rsu_buffer.push(detect(users, views.rsu, self.rsu_cfg, self.rng), now)
+        for k, cav in enumerate(cav_ids):
+            seen = views.cav[k]
+            for j in np.flatnonzero(seen):
+                self.onboard_first_seen.setdefault((cav, users.ids[j]), now)
+            buf = self._onboard_buffers.setdefault(cav, LatencyBuffer(self.config.onboard.latency_s, self.step_length_s))
+            buf.push(detect(users, seen, self.config.onboard, self.rng), now)
+            self.uplink.send(now, cav, "rsu", cav_report(users, cav, seen, self.config.onboard, self.rng))
+        for cav in set(self._onboard_buffers) - set(cav_ids):
+            del self._onboard_buffers[cav]
+        if self.fused is not None and len(self.fused):
+            self.broadcast.send(now, "rsu", "*", self.fused)
+        if hdv_ids:
+            apply_ignore_ids(api, hidden_foes([index[h] for h in hdv_ids], users, views.hdv), self._ignore)
+
+    def onboard_view(self, cav_id: str, with_rsu: bool = False) -> RoadUsers:
+        """What CAV ``cav_id``'s onboard stack sees: its own detections, plus the RSU's broadcast if ``with_rsu``."""
+        buf = self._onboard_buffers.get(cav_id)
+        own = buf.get(self.now) if buf is not None else None
+        own = own if own is not None else RoadUsers.empty(self.now)
+        if with_rsu and self._broadcast_view is not None:
+            return fuse(own, [self._broadcast_view])
+        return own
