@@ -53,8 +53,8 @@ walks:
 demand:
   cavs: 2
   hdvs: 6
-  pedestrians_per_hour: 400.0
-  cyclists_per_hour: 150.0
+  pedestrians_per_hour: 200.0
+  cyclists_per_hour: 100.0
   careless_pedestrian_share: 0.1
 cav:
   sigma: 0.0

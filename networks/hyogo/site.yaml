@@ -15,8 +15,10 @@ speed_limits_kmh:
   ramp: 40.0
 buildings:
   # A planted embankment in the gore between the ramp and the main road's sidewalk,
-  # 0.5 m clear of both, ending 35 m before the nose: a ramp driver sees the main
-  # road only over the last stretch of the ramp.
+  # 0.5 m clear of both, ending 35 m before the nose. It hides the main road's
+  # upstream traffic from a ramp driver: 60 m before the acceleration lane the driver
+  # sees 12 m back along the kerb-side lane (upstream of the nose), 40 m before 29 m,
+  # 20 m before 59 m, and the whole road from about 10 m before.
   - name: gore embankment
     polygon: [[-100.0, 9.5], [-35.0, 9.5], [-35.0, 14.5], [-70.0, 24.0], [-100.0, 32.0]]
     height_m: 3.0

@@ -6,7 +6,6 @@ Everything here runs the pinned netconvert and libsumo; nothing is mocked.
 from __future__ import annotations
 
 import math
-import os
 import xml.etree.ElementTree as ET
 from contextlib import contextmanager
 from pathlib import Path
@@ -14,7 +13,8 @@ from pathlib import Path
 import pytest
 from shapely.geometry import LineString, Point, Polygon
 
-from v2i2v.sites.build import build_net, netconvert_binary, site_netccfg, strip_generated_header, sumo_home
+from v2i2v.sim.simulation import sumo_binary, sumo_home
+from v2i2v.sites.build import build_net, netconvert_binary, site_netccfg, strip_generated_header
 from v2i2v.sites.site import NETWORKS_DIR, Site, load_site
 
 SITES = ["hyogo", "fukuoka", "tokushima", "campus"]
@@ -40,8 +40,7 @@ def sumo(net: Path, *options: str):
     """A libsumo simulation of ``net`` at the project's step length; always closed."""
     import libsumo
 
-    binary = str(sumo_home() / "bin" / ("sumo.exe" if os.name == "nt" else "sumo"))
-    libsumo.start([binary, "-n", str(net), "--step-length", str(STEP_S), "--no-step-log",
+    libsumo.start([str(sumo_binary("sumo")), "-n", str(net), "--step-length", str(STEP_S), "--no-step-log",
                    "--collision.check-junctions", "--collision.action", "warn", *options])
     try:
         libsumo.vehicletype.copy("DEFAULT_VEHTYPE", "car")
@@ -138,7 +137,8 @@ def test_strip_generated_header_keeps_the_rest():
             '<netconvertConfiguration><input/></netconvertConfiguration>\n-->\n\n<net version="1.20">\n'
             '<!-- a later comment -->\n</net>\n')
     stripped = strip_generated_header(text)
-    assert stripped == '<?xml version="1.0" encoding="UTF-8"?>\n\n<net version="1.20">\n<!-- a later comment -->\n</net>\n'
+    assert stripped == ('<?xml version="1.0" encoding="UTF-8"?>\n\n<net version="1.20">\n'
+                        '<!-- a later comment -->\n</net>\n')
     assert strip_generated_header(stripped) == stripped
 
 

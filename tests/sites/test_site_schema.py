@@ -72,7 +72,8 @@ def test_missing_net_file(site_copy):
 
 def test_route_over_an_edge_the_net_lacks(site_copy):
     edit_yaml(site_copy, lambda d: d["routes"][1].update(edges=["w_in", "n_out"]))
-    with pytest.raises(ConfigError, match=r"routes\[1\] \(w_s\)\.edges: edge 'n_out' is not in tokushima\.net\.xml"):
+    expected = r"routes\[1\] \(w_s\)\.edges: edge 'n_out' is not in tokushima\.net\.xml"
+    with pytest.raises(ConfigError, match=expected):
         load_site(site_copy)
 
 
@@ -98,14 +99,16 @@ def test_walk_over_an_edge_the_net_lacks(site_copy):
 def test_self_intersecting_building(site_copy):
     bow_tie = [[-30.0, -10.0], [-10.0, -30.0], [-10.0, -10.0], [-30.0, -30.0]]
     path = edit_yaml(site_copy, lambda d: d["buildings"][0].update(polygon=bow_tie))
-    with pytest.raises(ConfigError, match=r"buildings\[0\] \(southwest corner house\)\.polygon: not a valid polygon") as err:
+    expected = r"buildings\[0\] \(southwest corner house\)\.polygon: not a valid polygon"
+    with pytest.raises(ConfigError, match=expected) as err:
         load_site(site_copy)
     assert str(path) in str(err.value)
 
 
 def test_building_with_too_few_corners(site_copy):
     edit_yaml(site_copy, lambda d: d["buildings"][1].update(polygon=[[10.0, -10.0], [20.0, -10.0]]))
-    with pytest.raises(ConfigError, match=r"buildings\[1\] \(southeast corner shop\)\.polygon: a polygon needs at least 3"):
+    expected = r"buildings\[1\] \(southeast corner shop\)\.polygon: a polygon needs at least 3"
+    with pytest.raises(ConfigError, match=expected):
         load_site(site_copy)
 
 

@@ -108,7 +108,7 @@ class FCFSController(Controller):
         occupancy = self._lane_occupancy(view)
         signals: dict[str, str] = {}
         held: dict[int, list[tuple[float, float]]] = {}
-        self._hold_others(view, active, held, signals)
+        self._hold_others(view, active, occupancy, held, signals)
         self._hold_pedestrians(view, held, signals)
 
         commands: dict[str, Command] = {}
@@ -128,14 +128,17 @@ class FCFSController(Controller):
     # -- road users the RSU does not drive ------------------------------------------------------
 
     def _lane_occupancy(self, view: RoadUsers) -> dict[str, list[tuple[float, int]]]:
-        """Lane -> (lane position of the front [m], row) of each vehicle on it."""
+        """Lane -> (lane position of the front [m], row) of each vehicle on it, back to front."""
         out: dict[str, list[tuple[float, int]]] = {}
         if not view.lane:
             return out
-        is_ped = view.kind == Kind.PEDESTRIAN
+        is_ped = (view.kind == int(Kind.PEDESTRIAN)).tolist()
+        pos = view.lane_pos.tolist()
         for i, lane in enumerate(view.lane):
             if lane and not is_ped[i]:
-                out.setdefault(lane, []).append((float(view.lane_pos[i]), i))
+                out.setdefault(lane, []).append((pos[i], i))
+        for items in out.values():
+            items.sort()
         return out
 
     def _signal(self, lane: str, cache: dict[str, str]) -> str:
@@ -145,56 +148,58 @@ class FCFSController(Controller):
             cache[lane] = self.ctx.signal_state(lane)
         return cache[lane]
 
-    def _hold_others(self, view: RoadUsers, active: set[str], held: dict, signals: dict) -> None:
-        """Predicted occupancy of every vehicle the RSU does not drive: earliest entry
-        (accelerating), a slow-start exit."""
+    def _hold_others(self, view: RoadUsers, active: set[str], occupancy: dict, held: dict, signals: dict) -> None:
+        """Predicted occupancy of every vehicle the RSU does not drive.
+
+        Entry: at its current speed (no faster than the vehicle ahead of it on its lane),
+        with its current acceleration if it is speeding up; a vehicle standing still holds
+        nothing until it moves. Exit: a slow start from the entry speed.
+        """
         cfg, hdv = self.config, self.ctx.site.config.hdv
-        if not view.lane:
-            return
-        idx, t_from, d_in, d_out, v_in, vmax_in, v_out, vmax_out = [], [], [], [], [], [], [], []
+        speed, accel, length = view.speed.tolist(), view.accel.tolist(), view.length.tolist()
         routes = self.ctx.cav_routes
-        for i, vid in enumerate(view.ids):
-            lane = view.lane[i]
-            if vid in active or not lane or view.kind[i] == Kind.PEDESTRIAN:
-                continue
-            v = float(view.speed[i])
-            reach = min(cfg.lookahead_m, v * cfg.horizon_s + 0.5 * hdv.accel_mps2 * cfg.horizon_s ** 2)
-            route = routes.get(vid)
-            path = self.map.path(route.edges, lane) if route is not None else None
-            paths = [path] if path is not None else self.map.lane_paths(lane)
-            for p in paths:
-                if not len(p.area_index):
+        picked: list[tuple[LanePath, float, float, float, float]] = []  # (path, s_front, v, a, length)
+        for lane, items in occupancy.items():
+            for j, (pos, i) in enumerate(items):
+                vid = view.ids[i]
+                if vid in active:
                     continue
-                s_f = p.front_s(float(view.lane_pos[i]))
-                s_in = p.area_in - s_f
-                s_out = p.area_out - s_f + float(view.length[i])
-                keep = (s_out > 0.0) & (s_in < reach)
-                if not keep.any():
+                v = speed[i]
+                if j + 1 < len(items):  # queued: no faster than the one ahead
+                    v = min(v, speed[items[j + 1][1]])
+                a = min(max(accel[i], 0.0), hdv.accel_mps2)
+                reach = min(cfg.lookahead_m, v * cfg.horizon_s + 0.5 * a * cfg.horizon_s ** 2)
+                if reach <= 0.0:
                     continue
-                if p.entries and p.entries[0][0] - s_f > 0.0 and self._signal(p.entries[0][1], signals) in _STOP_STATES:
-                    continue  # waits at its red light
-                n = int(keep.sum())
-                v_chain = min(p.speeds)
-                idx.append(p.area_index[keep])
-                d_in.append(s_in[keep])
-                d_out.append(s_out[keep])
-                v_in.append(np.full(n, v))
-                vmax_in.append(np.full(n, max(v, p.speeds[0])))
-                v_out.append(np.full(n, min(v, v_chain)))
-                vmax_out.append(np.full(n, v_chain))
-        if not idx:
+                route = routes.get(vid)
+                path = self.map.path(route.edges, lane) if route is not None else None
+                for p in [path] if path is not None else self.map.lane_paths(lane):
+                    s_f = p.front_s(pos)
+                    if p.last_out - s_f + length[i] <= 0.0 or p.first_in - s_f >= reach:
+                        continue
+                    if p.entries and p.entries[0][0] > s_f and self._signal(p.entries[0][1], signals) in _STOP_STATES:
+                        continue  # waits at its red light
+                    picked.append((p, s_f, v, a, length[i]))
+        if not picked:
             return
-        t_in = travel_time(np.concatenate(d_in), np.concatenate(v_in), hdv.accel_mps2, np.concatenate(vmax_in))
-        t_out = travel_time(np.concatenate(d_out), np.concatenate(v_out), cfg.hdv_exit_accel_mps2,
-                            np.concatenate(vmax_out))
-        for k, a, b in zip(np.concatenate(idx).tolist(), t_in.tolist(), t_out.tolist()):
-            if a <= cfg.horizon_s:
-                held.setdefault(k, []).append((a, max(a, b)))
+        counts = [len(p.area_index) for p, *_ in picked]
+        rep = lambda values: np.repeat(np.asarray(values, dtype=float), counts)  # noqa: E731
+        s_f, v, a, veh_len = (rep([x[k] for x in picked]) for k in (1, 2, 3, 4))
+        v_lane = rep([p.speeds[0] for p, *_ in picked])
+        v_chain = rep([min(p.speeds) for p, *_ in picked])
+        k = np.concatenate([p.area_index for p, *_ in picked])
+        d_in = np.concatenate([p.area_in for p, *_ in picked]) - s_f
+        d_out = np.concatenate([p.area_out for p, *_ in picked]) - s_f + veh_len
+        t_in = travel_time(d_in, v, a, np.maximum(v, v_lane))
+        t_out = travel_time(d_out, np.minimum(v, v_chain), cfg.hdv_exit_accel_mps2, v_chain)
+        keep = (d_out > 0.0) & (t_in <= cfg.horizon_s)
+        for area, t0, t1 in zip(k[keep].tolist(), t_in[keep].tolist(), np.maximum(t_in, t_out)[keep].tolist()):
+            held.setdefault(area, []).append((t0, t1))
 
     def _hold_pedestrians(self, view: RoadUsers, held: dict, signals: dict) -> None:
         """Pedestrians on a crossing, or within reach of it and walking onto it, hold its areas."""
         cfg = self.config
-        peds = np.flatnonzero(view.kind == Kind.PEDESTRIAN)
+        peds = np.flatnonzero(view.kind == int(Kind.PEDESTRIAN))
         if not len(peds) or not self.map.crossings:
             return
         xy = view.xy[peds]

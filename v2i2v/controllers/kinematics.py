@@ -73,20 +73,21 @@ def travel_time(distance, v, a_max, v_max):
     """Time [s] to cover ``distance`` [m] from speed ``v`` [m/s], accelerating at
     ``a_max`` [m/s^2] up to ``v_max`` [m/s] and cruising after.
 
-    A vehicle already above ``v_max`` cruises at its own speed (the optimistic,
-    earliest reading). Zero or negative distances take no time; a vehicle at rest
-    that cannot accelerate never arrives (``inf``).
+    ``a_max = 0`` is constant speed. A vehicle already above ``v_max`` cruises at
+    its own speed (the optimistic, earliest reading). Zero or negative distances
+    take no time; a vehicle at rest that does not accelerate never arrives (``inf``).
     """
-    if np.ndim(distance) == 0 and np.ndim(v) == 0 and np.ndim(a_max) == 0 and np.ndim(v_max) == 0:
+    if not isinstance(distance, np.ndarray) and not isinstance(v, np.ndarray) \
+            and not isinstance(a_max, np.ndarray) and not isinstance(v_max, np.ndarray):
         return _travel_time_scalar(float(distance), float(v), float(a_max), float(v_max))
     d = np.maximum(np.asarray(distance, dtype=float), 0.0)
     v = np.maximum(np.asarray(v, dtype=float), 0.0)
-    a = np.maximum(np.asarray(a_max, dtype=float), _EPS)
+    a = np.maximum(np.asarray(a_max, dtype=float), 0.0)
     vm = np.maximum(np.asarray(v_max, dtype=float), v)
-    d_acc = (vm * vm - v * v) / (2.0 * a)
-    t_acc = (np.sqrt(v * v + 2.0 * a * d) - v) / a
     with np.errstate(divide="ignore", invalid="ignore"):
-        t_cruise = (vm - v) / a + (d - d_acc) / vm
+        d_acc = np.where(a > 0.0, (vm * vm - v * v) / (2.0 * a), np.inf)
+        t_acc = 2.0 * d / (np.sqrt(v * v + 2.0 * a * d) + v)  # (sqrt(v^2 + 2ad) - v) / a, stable for a -> 0
+        t_cruise = (vm - v) / np.where(a > 0.0, a, 1.0) + (d - d_acc) / vm
     t = np.where(d <= d_acc, t_acc, t_cruise)
     t = np.where(d <= 0.0, 0.0, t)
     return float(t) if t.ndim == 0 else t
@@ -96,12 +97,13 @@ def _travel_time_scalar(d: float, v: float, a: float, vm: float) -> float:
     if d <= 0.0:
         return 0.0
     v = max(v, 0.0)
-    a = max(a, _EPS)
+    a = max(a, 0.0)
     vm = max(vm, v)
-    d_acc = (vm * vm - v * v) / (2.0 * a)
+    d_acc = (vm * vm - v * v) / (2.0 * a) if a > 0.0 else math.inf
     if d <= d_acc:
-        return (math.sqrt(v * v + 2.0 * a * d) - v) / a
-    return (vm - v) / a + (d - d_acc) / vm if vm > 0.0 else math.inf
+        root = math.sqrt(v * v + 2.0 * a * d) + v
+        return 2.0 * d / root if root > 0.0 else math.inf
+    return (vm - v) / a + (d - d_acc) / vm
 
 
 def _arrival(v: float, distance: float, t_arrive: float, v_max: float, a_max: float, b_comf: float,

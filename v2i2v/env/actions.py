@@ -66,7 +66,7 @@ def lane_change_of(intent: int, lane_id: str, net, lefthand: bool, vclass: str =
     edge_id, _, index = lane_id.rpartition("_")
     if not net.hasEdge(edge_id):
         return 0
-    delta = -intent if lefthand else intent
+    delta = intent if lefthand else -intent
     target = int(index) + delta
     lanes = net.getEdge(edge_id).getLanes()
     if not 0 <= target < len(lanes) or not lanes[target].allows(vclass):

@@ -22,13 +22,14 @@ class EnvConfig:
     step_length_s: float = 0.05  # simulation step [s]
     decision_interval_s: float = 0.1  # time between two joint actions, a whole number of steps [s]
     delay_s: float = 0.05  # V2I downlink delay from decision to applied command, a whole number of steps [s]
-    hold_s: float | None = None  # a command older than this is stale (default: max(0.3, decision interval + delay + step)) [s]
+    hold_s: float | None = None  # stale-command age (default: max(0.3, decision interval + delay + step)) [s]
     max_episode_s: float = 60.0  # time limit of an episode, from its start [s]
     n_cavs_max: int = 6  # N_max: most CAVs in an episode; also the joint action's slots [veh]
     n_cavs: int | None = None  # CAVs per episode (default: N ~ U{1..n_cavs_max}, drawn per episode) [veh]
     hdvs: int | None = None  # background HDVs kept in the scenario (default: the site's demand) [veh]
     vrus: bool = True  # random pedestrians and cyclists at the site's rates
     end_on_collision: bool = True  # a collision involving a CAV of the episode ends the episode
+    perception: bool = True  # the RSU sees the twin's fused detections (False: ground truth, faster)
     accel_mapping: AccelMapping = "piecewise"  # a_long -> acceleration (see v2i2v.env.actions)
     radius_m: float | None = None  # override of the site's RSU service radius [m]
     sumo_options: list[str] = field(default_factory=list)  # extra SUMO options, passed through

@@ -61,8 +61,8 @@ FEATURES: tuple[FeatureSpec, ...] = (
     FeatureSpec("is_hdv", "-", 1.0, "common", "class one-hot: a human-driven car or bus"),
     FeatureSpec("is_pedestrian", "-", 1.0, "common", "class one-hot: a pedestrian"),
     FeatureSpec("is_cyclist", "-", 1.0, "common", "class one-hot: a cyclist"),
-    FeatureSpec("x", "m", 50.0, "common", "centre x in the RSU frame (east of the mast)"),
-    FeatureSpec("y", "m", 50.0, "common", "centre y in the RSU frame (north of the mast)"),
+    FeatureSpec("x", "m", 75.0, "common", "centre x in the RSU frame (east of the mast)"),
+    FeatureSpec("y", "m", 75.0, "common", "centre y in the RSU frame (north of the mast)"),
     FeatureSpec("vx", "m/s", 20.0, "common", "velocity, x component"),
     FeatureSpec("vy", "m/s", 20.0, "common", "velocity, y component"),
     FeatureSpec("cos_heading", "-", 1.0, "common", "cosine of the heading (0 = east, CCW)"),
@@ -78,7 +78,7 @@ FEATURES: tuple[FeatureSpec, ...] = (
                 "most critical neighbour (min paper TTC within the neighbour radius), ahead of the CAV"),
     FeatureSpec("critical_dy", "m", 20.0, "ego", "most critical neighbour, to the CAV's left"),
     FeatureSpec("critical_ttc", "s", 10.0, "ego",
-                "paper TTC d/max(|dv|, eps) to the most critical neighbour (+inf none)"),
+                "paper TTC d / max(‖Δv‖, eps) to the most critical neighbour (+inf none)"),
     FeatureSpec("rel_speed_nearest", "m/s", 20.0, "interaction",
                 "nearest road user's velocity minus the CAV's, along the CAV's heading"),
     FeatureSpec("min_gap", "m", 20.0, "interaction",
@@ -122,14 +122,14 @@ class ObservationConfig:
     """How the centralized observation is built."""
 
     max_entities: int = 32  # tokens per observation, padding included [-]
-    range_m: float | None = None  # road users farther from the RSU are left out (default: service radius + observe ring) [m]
+    range_m: float | None = None  # users farther from the RSU are left out (default: radius + observe ring) [m]
     neighbour_radius_m: float = 20.0  # neighbours, nearest road user and critical neighbour within this [m]
     leader_range_m: float = 50.0  # how far ahead the leader is searched [m]
     leader_lateral_m: float = 1.5  # a leader's centre lies within this of the CAV's centre line [m]
     waypoint_lookahead_m: float = 5.0  # next waypoint this far along the centreline from the CAV's centre [m]
     curvature_window_m: float = 10.0  # curvature averaged over this stretch ahead [m]
     ttc_eps_mps: float = 0.1  # eps of the paper TTC's relative speed [m/s]
-    comfort_decel_mps2: float | None = None  # deceleration of the stopping margin (default: the site's CAV decel) [m/s^2]
+    comfort_decel_mps2: float | None = None  # decel of the stopping margin (default: the site's CAV's) [m/s^2]
 
     def __post_init__(self) -> None:
         if self.max_entities < 1:
@@ -251,6 +251,17 @@ def _locate(path: PathGeometry, view: RoadUsers, i: int) -> tuple[float, float]:
     return s_front, path.lateral_offset(view.xy[i], s_front - half)
 
 
+def distance_to_destination(users: RoadUsers, vid: str, route: Route, geometry: SiteGeometry) -> float | None:
+    """Front bumper of ``vid`` to the end of its ``route`` along the lanes [m]; None if not in ``users``."""
+    i = users.index().get(vid)
+    if i is None:
+        return None
+    path = geometry.path(route, users.lane[i] if users.lane else None)
+    if path is None:
+        return None
+    return max(path.length_m - _locate(path, users, i)[0], 0.0)
+
+
 def _cav_features(out: np.ndarray, i: int, scene: _Scene, route: Route, geometry: SiteGeometry,
                   config: ObservationConfig, decel: float, signals: Mapping[str, str]) -> None:
     """Fill the ego, interaction and road columns of controlled CAV ``i``'s raw token ``out``."""
@@ -273,16 +284,16 @@ def _cav_features(out: np.ndarray, i: int, scene: _Scene, route: Route, geometry
     out[C["lateral_offset"]] = offset
     out[C["dist_to_destination"]] = max(path.length_m - s_front, 0.0)
     out[C["curvature"]] = path.curvature(s_centre, config.curvature_window_m)
-    out[C["right_of_way"]] = float(right_of_way(path.next_passage(s_rear), signals))
+    out[C["right_of_way"]] = float(right_of_way(path.next_movement(s_rear), signals))
     area = path.next_conflict(s_front, s_rear)
     d_conflict = max(area[0] - s_front, 0.0) if area is not None else np.inf
     out[C["dist_conflict"]] = d_conflict
     out[C["stop_margin"]] = d_conflict - stopping_distance(v, decel)
-    out[C["in_intersection"]] = float(any(p.s_entry < s_front and s_rear < p.s_exit for p in path.passages))
+    out[C["in_intersection"]] = float(any(p.s_entry < s_front and s_rear < p.s_exit for p in path.movements))
     out[C["speed_limit"]] = path.speed_limit(s_front)
 
     # interactions with every other road user the RSU sees
-    others = np.array([j for j in range(len(view)) if j != i], dtype=int)
+    others = np.delete(np.arange(len(view)), i)
     out[C["critical_ttc"]] = out[C["min_gap"]] = out[C["ttc_leader"]] = np.inf
     if not len(others):
         return

@@ -25,9 +25,12 @@ and runs the simulation on until the first CAV enters the RSU's service area.
   ``agent_index`` is the row of the agent's own token (E if its CAV left the view, on
   its final step after an arrival or collision). Every agent returned by a step has
   a controlled-CAV token, leaving agents included.
+  :meth:`state` is the same token matrix, for a centralized critic.
 - Reward: the team reward of :mod:`v2i2v.env.reward`, the same for every agent that
   acted in the decision (0 for an agent that only appeared in it); its terms, by
-  name, are in each agent's ``info["reward_terms"]``.
+  name, are in each agent's ``info["reward_terms"]``. It is computed from the
+  simulation's ground truth (progress along the route, TTCs, SUMO's collisions),
+  while the observation holds what the RSU perceives (``cosim.view()``).
 - The episode ends when every CAV of the episode is through (handed back or
   arrived), on a collision involving one of them (``end_on_collision``) or at
   ``max_episode_s`` (truncation).
@@ -46,12 +49,13 @@ from v2i2v.channel.v2i import ChannelConfig
 from v2i2v.controllers.base import Command
 from v2i2v.env.actions import ExternalController, accel_of, is_lefthand, lane_change_of, lateral_intent
 from v2i2v.env.config import EnvConfig
-from v2i2v.env.observation import COLUMN, N_FEATURES, Observation, observe
+from v2i2v.env.observation import N_FEATURES, Observation, distance_to_destination, observe
 from v2i2v.env.paths import SiteGeometry, signal_states
 from v2i2v.env.reward import TERMS, pair_ttcs, reward_terms
 from v2i2v.sim.cosim import CoSimulation, RunConfig
 from v2i2v.sim.demand import CAV_TYPE
 from v2i2v.sites.site import Site, load_site
+from v2i2v.twin.local import PerceptionConfig
 
 TIME_EPS_S = 1e-6
 
@@ -67,7 +71,7 @@ class V2IParallelEnv(ParallelEnv):
         run = RunConfig(
             site=str(site.folder), step_length_s=cfg.step_length_s, decision_interval_s=cfg.decision_interval_s,
             radius_m=cfg.radius_m, downlink=ChannelConfig(delay_s=cfg.delay_s, hold_s=cfg.downlink_hold_s),
-            sumo_options=list(cfg.sumo_options),
+            perception=PerceptionConfig(enabled=cfg.perception), sumo_options=list(cfg.sumo_options),
         )
         self.controller = ExternalController()
         self.cosim = CoSimulation(run, site=site, controller=self.controller)
@@ -83,6 +87,7 @@ class V2IParallelEnv(ParallelEnv):
             "agent_index": spaces.Discrete(E + 1),
         })
         self._action_space = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
+        self.state_space = spaces.Box(-1.0, 1.0, (E, N_FEATURES), dtype=np.float32)
         self.possible_agents: list[str] = []
         self.agents: list[str] = []
         self._rng: np.random.Generator | None = None
@@ -101,6 +106,12 @@ class V2IParallelEnv(ParallelEnv):
         """The same space object for every agent: [a_long, a_lat] in [-1, 1]^2."""
         return self._action_space
 
+    def state(self) -> np.ndarray:
+        """The global state for a centralized critic: the current token matrix (E, F)."""
+        if self.last_observation is None:
+            return np.zeros(self.state_space.shape, dtype=np.float32)
+        return self.last_observation.tokens.copy()
+
     # -- episode -----------------------------------------------------------------------------
 
     def reset(self, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -117,7 +128,7 @@ class V2IParallelEnv(ParallelEnv):
             raise ValueError(f"n_cavs must be in 1..{cfg.n_cavs_max}, got {n_cavs}")
         self.cosim.demand_options = {"cavs": int(n_cavs), "hdvs": cfg.hdvs, "vrus": cfg.vrus, "refill_cavs": False}
         self.cosim.start(seed=episode_seed)
-        self.seed = episode_seed
+        self.episode_seed = episode_seed
         self.episode_cavs = sorted(v for v, t in self.cosim.demand.alive.items() if t == CAV_TYPE)
         self.possible_agents = list(self.episode_cavs)
         self.agents = []
@@ -131,7 +142,7 @@ class V2IParallelEnv(ParallelEnv):
         entering = self._run_until_agents()
         self.agents = sorted(entering)
         obs = self._observe(self.agents)
-        self._record_to_go(self.agents)
+        self.prev_to_go = self._to_go(self.agents)
         return obs, {a: {} for a in self.agents}
 
     def close(self) -> None:
@@ -177,33 +188,44 @@ class V2IParallelEnv(ParallelEnv):
 
         stay = [v for v in acting if v not in ended]
         entering = [] if self.over else sorted(self._entering(set(stay)))
-        if not self.over and not stay and not entering:
-            entering = sorted(self._run_until_agents())
         returned = sorted(set(acting) | set(entering))
         obs = self._observe(returned)
 
+        # the reward reads the simulation's ground truth; the observation what the RSU perceives
+        to_go = self._to_go(returned)
         advanced = []
         for vid in acting:
-            row = self.last_observation.row(vid)
-            if row is not None and vid in self.prev_to_go:
-                advanced.append(self.prev_to_go[vid] - self.last_observation.raw[row, COLUMN["dist_to_destination"]])
+            if vid in to_go and vid in self.prev_to_go:
+                advanced.append(self.prev_to_go[vid] - to_go[vid])
             elif ended.get(vid) == "arrived":
                 advanced.append(self.prev_to_go.get(vid, 0.0))
-        self._record_to_go(returned)
+        self.prev_to_go.update(to_go)
         rcfg = self.config.reward
         success = self.over and not self.truncated and not self.collided and self.through >= set(self.episode_cavs)
         self.last_terms = reward_terms(
             rcfg, success=success, advanced_m=advanced,
-            pair_ttc=pair_ttcs(self.cosim.view(), acting, rcfg.safety_radius_m, rcfg.eps),
+            pair_ttc=pair_ttcs(self.cosim.users, acting, rcfg.safety_radius_m, rcfg.eps, rcfg.relative_speed),
             collisions=len(pairs), action_deltas=np.array(deltas).reshape(-1, 2),
         )
         team = float(sum(self.last_terms.values()))
-
         rewards = {v: (team if v in acting else 0.0) for v in returned}
         terminations = {v: (v in ended) or (self.over and not self.truncated) for v in returned}
         truncations = {v: self.truncated and not terminations[v] for v in returned}
+        if self.over:
+            why = "time_limit" if self.truncated else "collision_elsewhere" if self.collided else "episode_end"
+            ended.update({v: why for v in returned if v not in ended})
         infos = {v: {"reward_terms": dict(self.last_terms), **({"ended_by": ended[v]} if v in ended else {})}
                  for v in returned}
+
+        if not self.over and not stay and not entering:
+            # every agent left but the episode goes on: run to the next takeover; the newcomers'
+            # first observation is from then, the leavers' final one from the end of this decision
+            entering = sorted(self._run_until_agents())
+            late = self._observe(entering)
+            self.prev_to_go.update(self._to_go(entering))
+            for vid in entering:
+                obs[vid], rewards[vid], terminations[vid], truncations[vid] = late[vid], 0.0, False, False
+                infos[vid] = {"reward_terms": dict(self.last_terms)}
         self.agents = [] if self.over else sorted(set(stay) | set(entering))
         return obs, rewards, terminations, truncations, infos
 
@@ -268,9 +290,12 @@ class V2IParallelEnv(ParallelEnv):
                         "agent_index": int(row) if row is not None else E}
         return out
 
-    def _record_to_go(self, agents: list[str]) -> None:
-        o = self.last_observation
+    def _to_go(self, agents: list[str]) -> dict[str, float]:
+        """Each agent's distance to its destination [m], from the ground truth."""
+        users, routes = self.cosim.users, self.cosim.demand.route_of
+        out = {}
         for vid in agents:
-            row = o.row(vid)
-            if row is not None:
-                self.prev_to_go[vid] = float(o.raw[row, COLUMN["dist_to_destination"]])
+            d = distance_to_destination(users, vid, routes[vid], self.geometry) if vid in routes else None
+            if d is not None:
+                out[vid] = d
+        return out

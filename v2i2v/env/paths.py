@@ -5,7 +5,7 @@ The lanes of a path and its conflict areas come from
 :mod:`v2i2v.sites.conflicts` (one definition of conflict areas for the whole
 project); this module adds the centreline as a numpy polyline (points,
 tangents, projection, curvature) and the right-of-way reading of each
-junction passage. Distances are geometric, in metres along the lanes' shapes
+junction movement. Distances are geometric, in metres along the lanes' shapes
 from the start of the vehicle's current lane.
 """
 
@@ -28,8 +28,8 @@ def wrap_angle(a: np.ndarray | float) -> np.ndarray | float:
 
 
 @dataclass(frozen=True)
-class Passage:
-    """One junction passage on a path: the movement a vehicle takes through a junction."""
+class PathMovement:
+    """The movement (one connection through a junction) a path takes, with its right of way."""
 
     s_entry: float  # path distance of the stop line (start of the first internal lane) [m]
     s_exit: float  # path distance where the movement's internal lanes end [m]
@@ -48,7 +48,7 @@ class PathGeometry:
     xy: np.ndarray  # (k, 2) polyline vertices [m]
     s: np.ndarray  # (k,) arc length at each vertex [m]
     heading: np.ndarray  # (k - 1,) heading of each segment [rad]
-    passages: tuple[Passage, ...]  # junction passages in driving order
+    movements: tuple[PathMovement, ...]  # junction movements in driving order
 
     @property
     def length_m(self) -> float:
@@ -119,9 +119,9 @@ class PathGeometry:
         k = left[np.argmin(self.lanes.area_in[left])]
         return float(self.lanes.area_in[k]), float(self.lanes.area_out[k])
 
-    def next_passage(self, s_rear: float) -> Passage | None:
-        """The first junction passage the vehicle's rear has not left."""
-        for p in self.passages:
+    def next_movement(self, s_rear: float) -> PathMovement | None:
+        """The first junction movement the vehicle's rear has not left."""
+        for p in self.movements:
             if p.s_exit > s_rear:
                 return p
         return None
@@ -185,9 +185,9 @@ class SiteGeometry:
         seg = np.diff(xy, axis=0)
         s = np.r_[0.0, np.cumsum(np.linalg.norm(seg, axis=1))]
         heading = np.arctan2(seg[:, 1], seg[:, 0])
-        return PathGeometry(lane_path, xy, s, heading, self._passages(lane_path))
+        return PathGeometry(lane_path, xy, s, heading, self._movements(lane_path))
 
-    def _passages(self, lane_path: LanePath) -> tuple[Passage, ...]:
+    def _movements(self, lane_path: LanePath) -> tuple[PathMovement, ...]:
         out = []
         for s_entry, first_lane in lane_path.entries:
             hit = self.conflicts.movement_of(first_lane)
@@ -198,7 +198,7 @@ class SiteGeometry:
             node = self.net.getNode(mv.junction)
             conn = self._connection(node, mv.link_index)
             tls = conn.getTLSID() if conn is not None else ""
-            out.append(Passage(
+            out.append(PathMovement(
                 s_entry=float(s_entry), s_exit=float(s_entry + length), junction=mv.junction,
                 first_lane=first_lane, tls=tls or "",
                 tl_index=int(conn.getTLLinkIndex()) if tls else -1,
@@ -229,16 +229,16 @@ class SiteGeometry:
         return not any(node.forbids(foe, conn) for foe in self._links(node) if foe is not conn)
 
 
-def right_of_way(passage: Passage | None, signals: Mapping[str, str]) -> bool:
-    """Whether the vehicle's next junction passage has priority now: for a signalised movement a
+def right_of_way(movement: PathMovement | None, signals: Mapping[str, str]) -> bool:
+    """Whether the vehicle's next junction movement has priority now: for a signalised movement a
     major green ('G'), else the static request matrix; True when no junction is left."""
-    if passage is None:
+    if movement is None:
         return True
-    if passage.tls:
-        state = signals.get(passage.tls)
-        if state is not None and 0 <= passage.tl_index < len(state):
-            return state[passage.tl_index] == "G"
-    return passage.has_priority
+    if movement.tls:
+        state = signals.get(movement.tls)
+        if state is not None and 0 <= movement.tl_index < len(state):
+            return state[movement.tl_index] == "G"
+    return movement.has_priority
 
 
 def signal_states(api, tls_ids: Sequence[str]) -> dict[str, str]:

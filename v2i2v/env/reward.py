@@ -11,7 +11,10 @@
 - r_safety = -alpha_s * sum over interacting pairs of exp(-TTC_ij / beta), a pair being
   a controlled CAV and any road user (another CAV, HDV, pedestrian, cyclist) whose
   centres are within ``safety_radius_m``, each unordered pair once, with the paper's
-  TTC_ij = d_ij / max(|v_i - v_j|, eps) (centre distance over relative speed).
+  TTC_ij = d_ij / max(|v_i - v_j|, eps): d_ij the centre distance, |v_i - v_j| by default
+  the norm of the relative velocity (``relative_speed="vector"``; it also counts an
+  oncoming car passing close by, and a crossing one at the same speed), or with
+  ``relative_speed="scalar"`` the difference of the two speeds (which does not).
 - r_collision = -alpha_c per collision (a distinct pair of road users, one of them a
   controlled CAV) in this decision.
 - r_smooth = -alpha_sm * sum over the acting CAVs of ||a_t - a_{t-1}||^2, on the
@@ -24,7 +27,7 @@ Terms are returned by name, already weighted, so they sum to the reward.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Literal, Sequence
 
 import numpy as np
 
@@ -47,6 +50,7 @@ class RewardConfig:
     alpha_sm: float = 0.1  # weight of the squared change of the normalised action [-]
     safety_radius_m: float = 10.0  # pairs whose centres are closer than this interact [m]
     eps: float = 0.1  # floor of the relative speed in the paper TTC [m/s]
+    relative_speed: Literal["vector", "scalar"] = "vector"  # |v_i - v_j| of velocity vectors, or of speeds
 
     def __post_init__(self) -> None:
         if self.beta <= 0:
@@ -57,7 +61,8 @@ class RewardConfig:
             raise ValueError(f"safety_radius_m must be >= 0, got {self.safety_radius_m}")
 
 
-def pair_ttcs(view: RoadUsers, agents: Sequence[str], radius_m: float, eps: float) -> np.ndarray:
+def pair_ttcs(view: RoadUsers, agents: Sequence[str], radius_m: float, eps: float,
+              relative_speed: Literal["vector", "scalar"] = "vector") -> np.ndarray:
     """Paper TTCs [s] of every unordered pair (controlled CAV in ``agents``, any road user of
     ``view``) whose centres are within ``radius_m``."""
     index = view.index()
@@ -65,8 +70,11 @@ def pair_ttcs(view: RoadUsers, agents: Sequence[str], radius_m: float, eps: floa
     if not len(rows) or len(view) < 2:
         return np.zeros(0)
     d = np.linalg.norm(view.xy[rows, None] - view.xy[None], axis=-1)  # (k, n)
-    vel = view.velocity
-    dv = np.linalg.norm(vel[rows, None] - vel[None], axis=-1)  # (k, n)
+    if relative_speed == "scalar":
+        dv = np.abs(view.speed[rows, None] - view.speed[None])  # (k, n)
+    else:
+        vel = view.velocity
+        dv = np.linalg.norm(vel[rows, None] - vel[None], axis=-1)  # (k, n)
     pair = d <= radius_m
     pair[np.arange(len(rows)), rows] = False  # not with itself
     # a pair of two agents appears twice (row of each): keep it where the first is the lower row

@@ -54,7 +54,7 @@ from typing import Sequence
 import numpy as np
 import shapely
 
-from v2i2v.metrics.geometry import closing_speed, contact_interval, drac, pairwise_gap, pairwise_ttc_and_gap
+from v2i2v.metrics.geometry import contact_interval, drac, pair_closing_speed, pair_ttc_and_gap, pairwise_gap
 from v2i2v.sim.simulation import Collision
 from v2i2v.world import Kind, RoadUsers, footprints
 
@@ -181,6 +181,10 @@ class PassageTracker:
         # per area: users inside now (id -> lane they entered from) and recent exits (id, time, lane)
         self._inside: list[dict[str, str]] = [{} for _ in self._areas]
         self._exits: list[list[tuple[str, float, str]]] = [[] for _ in self._areas]
+        self._bounds = shapely.bounds(self._areas).reshape(-1, 4)  # (areas, 4) for a bounding-box prefilter
+        # the last step's ids and who was inside each area then, to find the areas that changed
+        self._last_ids: tuple[str, ...] = ()
+        self._last_inside = np.zeros((len(self._areas), 0), dtype=bool)
 
     @property
     def open_ids(self) -> tuple[str, ...]:
@@ -254,46 +258,52 @@ class PassageTracker:
                     events: list[MetricEvent]) -> None:
         cfg = self.config
         rows = np.array([r for _, r in ego])
+        e, n = len(rows), len(users)
         vel = users.velocity  # (n, 2)
         xy = users.xy
         centre_dist = np.linalg.norm(xy[None] - xy[rows][:, None], axis=-1)  # (e, n)
         foe = centre_dist <= cfg.range_m
-        foe[np.arange(len(rows)), rows] = False
-        ttc, gap = pairwise_ttc_and_gap(fp[rows], vel[rows], fp, vel, cfg.ttc_horizon_s)  # (e, n) each
-        ttc = np.where(foe, ttc, np.inf)
-        closing = closing_speed(xy[rows], vel[rows], xy, vel)  # (e, n)
-        closing_pair = foe & (closing > 0)
+        foe[np.arange(e), rows] = False
+        # only the pairs within range are evaluated; the others keep TTC inf, gap and closing NaN
+        pk, pj = np.nonzero(foe)  # (p,) each
+        pi = rows[pk]
+        pair_ttc, pair_gap_m = pair_ttc_and_gap(fp[pi], vel[pi], fp[pj], vel[pj], cfg.ttc_horizon_s)
+        pair_closing = pair_closing_speed(xy[pi], vel[pi], xy[pj], vel[pj])
+        closing_pair = pair_closing > 0
         if cfg.drac_collision_course:
-            closing_pair &= np.isfinite(ttc)
-        d = np.where(closing_pair, drac(closing, gap), np.nan)  # (e, n)
+            closing_pair &= np.isfinite(pair_ttc)
+        pair_drac = np.where(closing_pair, drac(pair_closing, pair_gap_m), np.nan)
+        row_ttc = np.full(e, np.inf)
+        np.minimum.at(row_ttc, pk, pair_ttc)
+        step_drac = np.full(e, -np.inf)  # most demanding closing foe
+        np.maximum.at(step_drac, pk, np.where(np.isfinite(pair_drac), pair_drac, -np.inf))
         in_zone = np.linalg.norm(xy[rows] - self.zone_xy, axis=1) <= self.zone_radius_m
         stopped = users.speed[rows] < cfg.stop_speed_mps
-        row_ttc = ttc.min(axis=1, initial=np.inf)  # (e,)
-        step_drac = np.where(np.isfinite(d), d, -np.inf).max(axis=1, initial=-np.inf)  # (e,) most demanding foe
-        conflict_k, conflict_j = np.nonzero(ttc < cfg.ttc_conflict_s)
         peds = np.flatnonzero(users.kind == Kind.PEDESTRIAN)
-        for k, (vid, row) in enumerate(ego):
+        dt = self.step_length_s
+        for (vid, row), zone_k, stopped_k, ttc_k, drac_k in zip(
+                ego, in_zone.tolist(), stopped.tolist(), row_ttc.tolist(), step_drac.tolist()):
             p = self._passages[vid]
             p.xy = (float(xy[row, 0]), float(xy[row, 1]))
-            if in_zone[k]:
-                p.zone_time_s += self.step_length_s
-            if stopped[k]:
+            if zone_k:
+                p.zone_time_s += dt
+            if stopped_k:
                 if not p.stopped and math.isnan(p.ped_stop_distance_m) and len(peds):
                     p.ped_stop_distance_m = self._ped_ahead_distance(users, row, peds)
-                p.stop_time_s += self.step_length_s
-            p.stopped = bool(stopped[k])
-            p.min_ttc_s = min(p.min_ttc_s, float(row_ttc[k]))
-            if step_drac[k] > -np.inf:
-                p.drac_sum += float(step_drac[k])
+                p.stop_time_s += dt
+            p.stopped = stopped_k
+            p.min_ttc_s = min(p.min_ttc_s, ttc_k)
+            if drac_k > -math.inf:
+                p.drac_sum += drac_k
                 p.drac_steps += 1
-                p.drac_max = float(step_drac[k]) if math.isnan(p.drac_max) else max(p.drac_max, float(step_drac[k]))
-        for k, j in zip(conflict_k, conflict_j):
-            vid = ego[k][0]
-            p, other = self._passages[vid], users.ids[j]
+                p.drac_max = drac_k if math.isnan(p.drac_max) else max(p.drac_max, drac_k)
+        for q in np.flatnonzero(pair_ttc < cfg.ttc_conflict_s):
+            vid = ego[pk[q]][0]
+            p, other = self._passages[vid], users.ids[pj[q]]
             if other not in p.conflict_foes:
                 p.conflict_foes.add(other)
                 events.append(MetricEvent(t, "conflict", vid, other, p.xy[0], p.xy[1],
-                                          float(ttc[k, j]), float(gap[k, j]), float(closing[k, j])))
+                                          float(pair_ttc[q]), float(pair_gap_m[q]), float(pair_closing[q])))
 
     def _ped_ahead_distance(self, users: RoadUsers, row: int, peds: np.ndarray) -> float:
         """Front bumper of ``row`` to the nearest pedestrian ahead of it [m]; NaN if none is."""
@@ -330,14 +340,26 @@ class PassageTracker:
 
     def _update_pet(self, users: RoadUsers, fp: np.ndarray, index: dict[str, int], t: float) -> None:
         window, dt = self.config.pet_window_s, self.step_length_s
-        polys = shapely.polygons(fp)  # (n,)
-        inside_now = shapely.intersects(self._areas[:, None], polys[None, :])  # (areas, n)
+        inside_now = self._inside_areas(fp)  # (areas, n)
+        # Only the areas whose occupants changed since the last step have entries or exits to place.
+        before = np.zeros_like(inside_now)
+        vanished = np.zeros(len(self._areas), dtype=bool)
+        if len(self._last_ids):
+            cols = np.array([index.get(uid, -1) for uid in self._last_ids])
+            kept = cols >= 0
+            before[:, cols[kept]] = self._last_inside[:, kept]
+            vanished = self._last_inside[:, ~kept].any(axis=1)
+        changed = np.flatnonzero((inside_now != before).any(axis=1) | vanished)
+        self._last_ids, self._last_inside = users.ids, inside_now
         lanes = users.lane if users.lane else ("",) * len(users)
         vel = None
-        for a, inside in enumerate(self._inside):
-            now = {users.ids[j]: j for j in np.flatnonzero(inside_now[a])}
+        for a in changed.tolist():
+            inside = self._inside[a]
+            now = {users.ids[j]: j for j in np.flatnonzero(inside_now[a]).tolist()}
             entered = [(uid, j) for uid, j in now.items() if uid not in inside]
             left = [uid for uid in inside if uid not in now]
+            # exits older than the window are dropped here, when the area next changes: they
+            # could only be paired with an entry, and entries happen only in a changed area
             exits = [e for e in self._exits[a] if t - e[1] <= window]
             # a user that vanished inside the area never left it: drop it without an exit
             moved = [(uid, index[uid]) for uid in left if uid in index]
@@ -358,6 +380,23 @@ class PassageTracker:
                             continue
                         self._record_pet(uid, other, max(t_enter - t_exit, 0.0))
             self._exits[a] = exits
+
+    def _inside_areas(self, fp: np.ndarray) -> np.ndarray:
+        """(areas, n) bool, footprint j intersects conflict area a (touching counts), as shapely decides.
+
+        Bounding boxes rule out most pairs; shapely's exact predicate decides the rest.
+        """
+        lo, hi = fp.min(axis=1), fp.max(axis=1)  # (n, 2) footprint bounds
+        b = self._bounds  # (areas, 4): xmin, ymin, xmax, ymax
+        near = ((lo[None, :, 0] <= b[:, None, 2]) & (hi[None, :, 0] >= b[:, None, 0])
+                & (lo[None, :, 1] <= b[:, None, 3]) & (hi[None, :, 1] >= b[:, None, 1]))  # (areas, n)
+        inside = np.zeros_like(near)
+        a, j = np.nonzero(near)
+        if len(a):
+            users, col = np.unique(j, return_inverse=True)
+            polys = shapely.polygons(fp[users])
+            inside[a, j] = shapely.intersects(self._areas[a], polys[col])
+        return inside
 
     def _record_pet(self, a: str, b: str, pet_s: float) -> None:
         for vid in (a, b):

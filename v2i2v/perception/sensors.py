@@ -23,26 +23,28 @@ site geometry should not allow it.
 Only vehicles (not pedestrians or cyclists) occlude, and only those longer
 than the threshold: a bus hides a pedestrian, a car does not.
 
-All sight segments of a call are tested at once: they become one shapely
-``LineString`` array (built from a (k, 2, 2) coordinate array), indexed by an
-``STRtree`` and queried with the obstacle polygons (the buildings, shrunk and
-prepared once per :class:`Perception`, plus the large vehicles of the tick).
-The lines rather than the buildings are indexed because there are many lines
-and few obstacles: each obstacle is then evaluated prepared, which measured
-about twice as fast as querying a building tree line by line. Centre segments
-are tested first and the other sight points only for the pairs whose centre
-is hidden; the result is the same as testing every point.
+All sight segments of a call are tested at once, against every obstacle (the
+buildings, shrunk once per :class:`Perception`, plus the large vehicles of the
+tick), with numpy: a bounding-box test, then a separating-axis test of each
+segment against the obstacle's convex hull, which decides a pair when it is
+clear of the hull, or (for a convex obstacle) deep inside it, by more than
+:data:`_SAT_MARGIN_M`. The few pairs it cannot decide (a non-convex building
+whose hull the segment enters, or a segment within the margin of touching)
+go to shapely's exact ``intersects``, so the answer is shapely's for every
+pair. Centre segments are tested first and the other sight points only for
+the pairs whose centre is hidden; the result is the same as testing every
+point.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field, replace
 from typing import Sequence
 
 import numpy as np
 import shapely
-from shapely import STRtree
 from shapely.geometry import Polygon
 
 from v2i2v.world import RoadUsers, footprints
@@ -52,6 +54,11 @@ SIGHT_TOLERANCE_M = 0.01
 
 PAPER_PERCEPTION_LATENCY_S = 0.0288
 """The paper's measured perception latency [s]."""
+
+_SAT_MARGIN_M = 1e-6
+"""A segment and a hull the separating-axis test finds apart, or overlapping, by less than
+this are left to shapely [m]: far above the rounding of the projections for net
+coordinates up to ~1e6 m, so every decision numpy takes is exact."""
 
 
 @dataclass(frozen=True)
@@ -154,11 +161,93 @@ def mount_pose(users: RoadUsers, rows: Sequence[int], cfg: SensorConfig) -> tupl
     return users.xy[rows] + ahead, heading + math.radians(cfg.heading_offset_deg)
 
 
-def _shrink(polys: Sequence[Polygon]) -> np.ndarray:
+@dataclass(frozen=True)
+class _Obstacles:
+    """Sight obstacles: shapely polygons, and their convex hulls as padded arrays for numpy.
+
+    Hulls have their vertices in order, padded to a common count by repeating
+    the last vertex, and the unit normals of their edges, padded by repeating
+    the first; repeats change no projection's extent.
+    """
+
+    polys: np.ndarray  # (o,) the exact obstacles, prepared
+    verts: np.ndarray  # (o, K, 2) hull vertices [m]
+    axes: np.ndarray  # (o, K, 2) unit edge normals of the hull
+    lo: np.ndarray  # (o, K) hull projected on its own axes: min [m]
+    hi: np.ndarray  # (o, K) and max [m]
+    bounds: np.ndarray  # (o, 4) xmin, ymin, xmax, ymax [m]
+    convex: np.ndarray  # (o,) bool, the obstacle is its hull: overlapping the hull is overlapping it
+
+    def __len__(self) -> int:
+        return len(self.polys)
+
+    @staticmethod
+    def of(polys: np.ndarray, rings: Sequence[np.ndarray], convex: np.ndarray, size: int = 4) -> "_Obstacles":
+        """From the polygons, their hulls' vertex rings ((k_i, 2), unclosed) and which are convex."""
+        size = max([size, *(len(r) for r in rings)])
+        verts = np.zeros((len(rings), size, 2))
+        axes = np.zeros((len(rings), size, 2))
+        for i, ring in enumerate(rings):
+            edges = np.roll(ring, -1, axis=0) - ring
+            normals = np.stack([-edges[:, 1], edges[:, 0]], axis=-1)
+            length = np.hypot(normals[:, 0], normals[:, 1])
+            normals = normals[length > 0] / length[length > 0, None]
+            verts[i, :len(ring)], verts[i, len(ring):] = ring, ring[-1]
+            if len(normals):
+                axes[i, :len(normals)], axes[i, len(normals):] = normals, normals[0]
+        on = np.einsum("okd,ojd->ojk", verts, axes)  # (o, axis, vertex)
+        return _Obstacles(polys, verts, axes, on.min(-1), on.max(-1),
+                          np.concatenate([verts.min(axis=1), verts.max(axis=1)], axis=1), np.asarray(convex, bool))
+
+    @staticmethod
+    def boxes(corners: np.ndarray, size: int = 4) -> "_Obstacles":
+        """Rectangles from their (o, 4, 2) corners."""
+        return _Obstacles.of(shapely.polygons(corners), list(corners), np.ones(len(corners), dtype=bool), size)
+
+    def concat(self, other: "_Obstacles") -> "_Obstacles":
+        """Both sets, self's first (the hulls must have the same padded size)."""
+        return _Obstacles(*(np.concatenate([getattr(self, f.name), getattr(other, f.name)])
+                            for f in dataclasses.fields(self)))
+
+    def hit(self, a: np.ndarray, b: np.ndarray, obstacle: np.ndarray) -> np.ndarray:
+        """(k,) bool, segment a[i] -> b[i] ((k, 2) each) intersects (touching counts) obstacle[i]."""
+        margin = _SAT_MARGIN_M
+        verts, axes, lo, hi = self.verts[obstacle], self.axes[obstacle], self.lo[obstacle], self.hi[obstacle]
+        # on the hull's edge normals
+        on_a = axes[..., 0] * a[:, None, 0] + axes[..., 1] * a[:, None, 1]  # (k, K)
+        on_b = axes[..., 0] * b[:, None, 0] + axes[..., 1] * b[:, None, 1]
+        s_lo, s_hi = np.minimum(on_a, on_b), np.maximum(on_a, on_b)
+        apart = ((s_hi < lo - margin) | (s_lo > hi + margin)).any(axis=1)
+        inside = ((s_hi > lo + margin) & (s_lo < hi - margin)).all(axis=1)
+        # on the segment's normal, where the segment projects to one value
+        d = b - a
+        length = np.hypot(d[:, 0], d[:, 1])
+        ok = length > 0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            nx, ny = -d[:, 1] / length, d[:, 0] / length
+        c = nx * a[:, 0] + ny * a[:, 1]  # (k,)
+        on_v = verts[..., 0] * nx[:, None] + verts[..., 1] * ny[:, None]  # (k, K)
+        v_lo, v_hi = on_v.min(axis=1), on_v.max(axis=1)
+        apart |= ok & ((c < v_lo - margin) | (c > v_hi + margin))
+        inside &= ok & (c > v_lo + margin) & (c < v_hi - margin) & self.convex[obstacle]
+        hit = inside & ~apart
+        unsure = np.flatnonzero(~apart & ~inside)
+        if len(unsure):
+            lines = shapely.linestrings(np.stack([a[unsure], b[unsure]], axis=1))  # (u, 2, 2)
+            hit[unsure] = shapely.intersects(self.polys[obstacle[unsure]], lines)
+        return hit
+
+
+def _shrink(polys: Sequence[Polygon]) -> _Obstacles:
     shrunk = shapely.buffer(np.asarray(list(polys), dtype=object), -SIGHT_TOLERANCE_M, join_style="mitre")
     shrunk = shrunk[~shapely.is_empty(shrunk)] if len(shrunk) else np.zeros(0, dtype=object)
     shapely.prepare(shrunk)
-    return shrunk
+    hulls = shapely.convex_hull(shrunk)
+    rings = [shapely.get_coordinates(h)[:-1] if shapely.get_type_id(h) == 3 else shapely.get_coordinates(h)
+             for h in hulls]
+    convex = [shapely.get_type_id(p) == 3 and shapely.get_num_interior_rings(p) == 0 and shapely.equals(p, h)
+              for p, h in zip(shrunk, hulls)]
+    return _Obstacles.of(shrunk, rings, np.array(convex, dtype=bool))
 
 
 def _visible(
@@ -169,7 +258,7 @@ def _visible(
     occluder_min: np.ndarray,  # (m,) occluder length threshold, inf = no vehicle occlusion [m]
     self_rows: np.ndarray,  # (m,) row of the carrying road user, -1 for a fixed sensor
     users: RoadUsers,
-    buildings: np.ndarray,  # (b,) shrunk, prepared building polygons
+    buildings: _Obstacles,  # shrunk building polygons
 ) -> np.ndarray:
     m, n = len(sensor_xy), len(users)
     visible = np.zeros((m, n), dtype=bool)
@@ -193,15 +282,14 @@ def _visible(
 
     # Large vehicles block sight; shrunk like the buildings so grazing does not count.
     occ_rows = np.flatnonzero(~users.is_vru & (users.length > occluder_min.min()))
-    occluders = np.zeros(0, dtype=object)
+    obstacles = buildings
     if len(occ_rows):
         eps = 2 * SIGHT_TOLERANCE_M
         corners = footprints(
             users.xy[occ_rows], users.heading[occ_rows],
             np.maximum(users.length[occ_rows] - eps, 0.0), np.maximum(users.width[occ_rows] - eps, 0.0),
         )
-        occluders = shapely.polygons(corners)
-    obstacles = np.concatenate([buildings, occluders])
+        obstacles = buildings.concat(_Obstacles.boxes(corners, buildings.verts.shape[1]))
     n_buildings = len(buildings)
 
     def clear(si: np.ndarray, ti: np.ndarray, pj: np.ndarray) -> np.ndarray:
@@ -209,13 +297,17 @@ def _visible(
         blocked = np.zeros(len(si), dtype=bool)
         if len(si) == 0 or len(obstacles) == 0:
             return ~blocked
-        lines = shapely.linestrings(np.stack([sensor_xy[si], points[ti, pj]], axis=1))  # (k, 2, 2)
-        obst, line = STRtree(lines).query(obstacles, predicate="intersects")
-        by_building = obst < n_buildings
-        blocked[line[by_building]] = True
-        line, occ = line[~by_building], occ_rows[obst[~by_building] - n_buildings]
-        counts = (occ != ti[line]) & (occ != self_rows[si[line]]) & (users.length[occ] > occluder_min[si[line]])
-        blocked[line[counts]] = True
+        a, b = sensor_xy[si], points[ti, pj]  # (k, 2) each
+        lo, hi = np.minimum(a, b), np.maximum(a, b)
+        box = obstacles.bounds
+        near = ((lo[:, None, 0] <= box[None, :, 2]) & (hi[:, None, 0] >= box[None, :, 0])
+                & (lo[:, None, 1] <= box[None, :, 3]) & (hi[:, None, 1] >= box[None, :, 1]))  # (k, o)
+        # a vehicle blocks only other targets' sight lines, not its own carrier's, if long enough
+        occ = occ_rows[None, :]
+        near[:, n_buildings:] &= ((occ != ti[:, None]) & (occ != self_rows[si][:, None])
+                                  & (users.length[occ] > occluder_min[si][:, None]))
+        line, obst = np.nonzero(near)
+        blocked[line[obstacles.hit(a[line], b[line], obst)]] = True
         return ~blocked
 
     # Centres first; the other sight points only where the centre is hidden.
@@ -236,7 +328,7 @@ def _sensor_arrays(cfgs: Sequence[SensorConfig]) -> tuple[np.ndarray, np.ndarray
 
 
 def _visibility(
-    sensor_xy, users: RoadUsers, buildings: np.ndarray, cfg: SensorConfig, self_rows=None, sensor_heading=None,
+    sensor_xy, users: RoadUsers, buildings: _Obstacles, cfg: SensorConfig, self_rows=None, sensor_heading=None,
 ) -> np.ndarray:
     sensor_xy = np.asarray(sensor_xy, dtype=float).reshape(-1, 2)
     m = len(sensor_xy)

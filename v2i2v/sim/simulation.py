@@ -21,6 +21,13 @@ from v2i2v.world import Kind, RoadUsers, front_to_centre, sumo_angle_to_heading
 
 STEP_TOLERANCE_S = 1e-9
 
+_VEHICLE_VARS = ("VAR_POSITION", "VAR_ANGLE", "VAR_SPEED", "VAR_ACCELERATION", "VAR_LENGTH", "VAR_WIDTH",
+                 "VAR_LANEPOSITION", "VAR_LANE_ID", "VAR_VEHICLECLASS", "VAR_TYPE")
+"""TraCI variables each vehicle is subscribed to for :meth:`Simulation.road_users`."""
+_PERSON_VARS = ("VAR_POSITION", "VAR_ANGLE", "VAR_SPEED", "VAR_LENGTH", "VAR_WIDTH", "VAR_LANEPOSITION",
+                "VAR_LANE_ID")
+"""TraCI variables each person is subscribed to."""
+
 
 def sumo_home() -> Path:
     """SUMO_HOME of the pinned ``eclipse-sumo`` wheel (never a system install)."""
@@ -178,46 +185,30 @@ class Simulation:
         return out
 
     def road_users(self, with_persons: bool = True) -> RoadUsers:
-        """Every vehicle (and person) now in the network as one snapshot."""
-        v = self.api.vehicle
-        vids = v.getIDList()
-        pids = self.api.person.getIDList() if with_persons else ()
-        n = len(vids) + len(pids)
-        xy = np.zeros((n, 2))
-        angle = np.zeros(n)
-        speed = np.zeros(n)
+        """Every vehicle (and person) now in the network as one snapshot.
+
+        The values come from libsumo subscriptions (:meth:`_subscribed`), which
+        SUMO fills at the end of each step: the state after the last step, the
+        same as the getters give until a setter with immediate effect (such as
+        ``setLength``) is called.
+        """
+        tc = self.api.constants
+        vids, vres = self._subscribed(self.api.vehicle, _VEHICLE_VARS)
+        pids, pres = self._subscribed(self.api.person, _PERSON_VARS) if with_persons else ((), [])
+        res = vres + pres
+        n, nveh = len(res), len(vids)
+        col = lambda var: np.array([r[var] for r in res], dtype=float).reshape(n)  # noqa: E731
+        xy = np.array([r[tc.VAR_POSITION] for r in res], dtype=float).reshape(n, 2)
+        angle, speed, length, width, lane_pos = (col(var) for var in (
+            tc.VAR_ANGLE, tc.VAR_SPEED, tc.VAR_LENGTH, tc.VAR_WIDTH, tc.VAR_LANEPOSITION))
         accel = np.zeros(n)
-        length = np.zeros(n)
-        width = np.zeros(n)
-        lane_pos = np.zeros(n)
-        kind = np.zeros(n, dtype=int)
+        accel[:nveh] = [r[tc.VAR_ACCELERATION] for r in vres]
+        kind = np.full(n, Kind.PEDESTRIAN, dtype=int)
+        kind[:nveh] = [_vclass_kind(r[tc.VAR_VEHICLECLASS]) for r in vres]
         is_cav = np.zeros(n, dtype=bool)
-        lanes: list[str] = []
-        for i, vid in enumerate(vids):
-            xy[i] = v.getPosition(vid)
-            angle[i] = v.getAngle(vid)
-            speed[i] = v.getSpeed(vid)
-            accel[i] = v.getAcceleration(vid)
-            length[i] = v.getLength(vid)
-            width[i] = v.getWidth(vid)
-            lane_pos[i] = v.getLanePosition(vid)
-            lanes.append(v.getLaneID(vid))
-            vclass = v.getVehicleClass(vid)
-            kind[i] = Kind.BICYCLE if vclass == "bicycle" else Kind.BUS if vclass in ("bus", "coach") else Kind.CAR
-            is_cav[i] = v.getTypeID(vid) in self._cav_types
-        p = self.api.person
-        for j, pid in enumerate(pids):
-            i = len(vids) + j
-            xy[i] = p.getPosition(pid)
-            angle[i] = p.getAngle(pid)
-            speed[i] = p.getSpeed(pid)
-            length[i] = p.getLength(pid)
-            width[i] = p.getWidth(pid)
-            lane_pos[i] = p.getLanePosition(pid)
-            lanes.append(p.getLaneID(pid))
-            kind[i] = Kind.PEDESTRIAN
+        is_cav[:nveh] = [r[tc.VAR_TYPE] in self._cav_types for r in vres]
+        lanes = [r[tc.VAR_LANE_ID] for r in res]
         heading = sumo_angle_to_heading(angle)
-        nveh = len(vids)
         # SUMO places vehicles by their front bumper and persons by their centre.
         if nveh:
             xy[:nveh] = front_to_centre(xy[:nveh], heading[:nveh], length[:nveh])
@@ -226,3 +217,25 @@ class Simulation:
             heading=heading, speed=speed, accel=accel, length=length, width=width,
             lane=tuple(lanes), lane_pos=lane_pos,
         )
+
+    def _subscribed(self, domain: Any, variables: tuple[str, ...]) -> tuple[tuple[str, ...], list[dict[int, Any]]]:
+        """Ids in ``domain`` (``api.vehicle`` or ``api.person``) and each one's subscribed values.
+
+        The simulation owns the subscriptions of its vehicles and persons: one
+        not yet subscribed (departed in the last step) is subscribed here, which
+        reads its values at once; SUMO drops a subscription when its object leaves.
+        """
+        tc = self.api.constants
+        codes = [getattr(tc, v) for v in variables]
+        ids = domain.getIDList()
+        got = domain.getAllSubscriptionResults()
+        for oid in ids:
+            if oid not in got:
+                domain.subscribe(oid, codes)
+                got[oid] = domain.getSubscriptionResults(oid)
+        return ids, [got[oid] for oid in ids]
+
+
+def _vclass_kind(vclass: str) -> Kind:
+    """The road-user class of a SUMO vehicle class."""
+    return Kind.BICYCLE if vclass == "bicycle" else Kind.BUS if vclass in ("bus", "coach") else Kind.CAR

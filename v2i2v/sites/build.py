@@ -23,6 +23,7 @@ import sys
 from pathlib import Path
 
 from v2i2v.config import ConfigError
+from v2i2v.sim.simulation import sumo_binary, sumo_home
 from v2i2v.sites.site import NETWORKS_DIR, resolve_site_dir
 
 _GENERATED_HEADER = re.compile(r"<!-- generated on .*?-->\s*", re.DOTALL)
@@ -32,19 +33,9 @@ class NetBuildError(RuntimeError):
     """netconvert failed on a site; the message names the site and holds netconvert's stderr."""
 
 
-def sumo_home() -> Path:
-    """SUMO_HOME of the pinned ``eclipse-sumo`` package (not the environment's)."""
-    import sumo
-
-    return Path(sumo.SUMO_HOME)
-
-
 def netconvert_binary() -> Path:
-    """The pinned netconvert executable."""
-    binary = sumo_home() / "bin" / ("netconvert.exe" if os.name == "nt" else "netconvert")
-    if not binary.is_file():
-        raise FileNotFoundError(f"netconvert not found at {binary}; is the eclipse-sumo package installed?")
-    return binary
+    """The pinned netconvert executable (of the ``eclipse-sumo`` package, not a system install)."""
+    return sumo_binary("netconvert")
 
 
 def site_netccfg(site_dir: Path) -> Path:
@@ -64,13 +55,11 @@ def build_net(site_dir: Path, out: Path | None = None) -> Path:
     """
     site_dir = Path(site_dir).resolve()
     config = site_netccfg(site_dir)
-    cmd = [str(netconvert_binary()), "-c", config.name]
-    if out is not None:
-        out = Path(out).resolve()
-        out.parent.mkdir(parents=True, exist_ok=True)
-        cmd += ["--output-file", str(out)]
-    else:
-        out = site_dir / f"{config.stem}.net.xml"
+    out = (site_dir / f"{config.stem}.net.xml") if out is None else Path(out).resolve()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    # netconvert copies its options into the net's header: keep paths inside the folder relative
+    target = out.relative_to(site_dir) if out.is_relative_to(site_dir) else out
+    cmd = [str(netconvert_binary()), "-c", config.name, "--output-file", str(target)]
     # SUMO_HOME points at the pinned package so XML validation uses its schemas.
     env = {**os.environ, "SUMO_HOME": str(sumo_home())}
     proc = subprocess.run(cmd, cwd=site_dir, env=env, capture_output=True, text=True)

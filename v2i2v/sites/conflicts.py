@@ -88,6 +88,8 @@ class LanePath:
     area_index: np.ndarray  # (m,) int, ``areas``' area indices, as an array
     area_in: np.ndarray  # (m,) ``areas``' s_in [m]
     area_out: np.ndarray  # (m,) ``areas``' s_out [m]
+    first_in: float  # smallest s_in, inf without areas [m]
+    last_out: float  # largest s_out, -inf without areas [m]
 
     def front_s(self, lane_pos: float) -> float:
         """Path distance [m] of a point ``lane_pos`` [m, SUMO lane position] along the first lane."""
@@ -336,6 +338,8 @@ class ConflictMap:
             area_index=np.array([k for k, _, _ in ordered], dtype=int),
             area_in=np.array([a for _, a, _ in ordered], dtype=float),
             area_out=np.array([b for _, _, b in ordered], dtype=float),
+            first_in=min((a for _, a, _ in ordered), default=np.inf),
+            last_out=max((b for _, _, b in ordered), default=-np.inf),
         )
 
     def path(self, route_edges: Sequence[str], lane_id: str) -> LanePath | None:

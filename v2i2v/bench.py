@@ -1,0 +1,188 @@
+"""Wall-time benchmark of the co-simulation loop, stage by stage (``make bench``).
+
+For each site and controller the benchmark steps a :class:`~v2i2v.sim.cosim.CoSimulation`
+(seed 0, an unreachable passage target) through a fixed number of simulated
+seconds and reports the wall time per simulated second and per step, the
+real-time factor (simulated seconds per wall second), and where the time goes:
+SUMO's step, the road-user snapshot, perception (the local twin's tick),
+the controller's ``act`` and the passage metrics' ``update``. The stages are
+timed by wrapping those bound methods on the run's own instances. Each case
+is run a second time with perception off, to give perception's cost per
+simulated second. Prints a table and writes ``runs/bench/bench.json``.
+
+    python -m v2i2v.bench --sim-seconds 60 --sites fukuoka campus --controllers rule
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import time
+from collections import defaultdict
+from pathlib import Path
+from typing import Any, Callable
+
+STAGES = ("sumo_step", "road_users", "perception", "controller", "metrics")
+"""The timed stages, in loop order; the rest of the step is reported as ``other``."""
+
+DEFAULT_CONTROLLERS = ("rule", "rsu-fcfs", "autoware", "coop-perception")
+"""Controllers benchmarked by default, those the build has."""
+
+
+@dataclasses.dataclass(frozen=True)
+class BenchResult:
+    """Timings of one (site, controller, perception) case."""
+
+    site: str
+    controller: str
+    perception: bool  # perception (the local twin) on
+    sim_seconds: float  # simulated time stepped [s]
+    steps: int  # simulation steps [-]
+    wall_s: float  # wall time of the stepping loop [s]
+    stage_s: dict[str, float]  # wall time per stage, STAGES plus "other" [s]
+    road_users_mean: float  # mean snapshot size [-]
+
+    @property
+    def ms_per_step(self) -> float:
+        return 1e3 * self.wall_s / max(self.steps, 1)
+
+    @property
+    def wall_per_sim_s(self) -> float:
+        return self.wall_s / self.sim_seconds
+
+    @property
+    def real_time_factor(self) -> float:
+        return self.sim_seconds / self.wall_s if self.wall_s > 0 else float("inf")
+
+    def as_dict(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        d.update(ms_per_step=self.ms_per_step, wall_per_sim_s=self.wall_per_sim_s,
+                 real_time_factor=self.real_time_factor,
+                 stage_ms_per_step={k: 1e3 * v / max(self.steps, 1) for k, v in self.stage_s.items()})
+        return d
+
+
+def _timed(fn: Callable[..., Any], acc: dict[str, float], stage: str) -> Callable[..., Any]:
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        t0 = time.perf_counter()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            acc[stage] += time.perf_counter() - t0
+
+    return wrapper
+
+
+def run_case(site: str, controller: str, sim_seconds: float, perception: bool = True, seed: int = 0) -> BenchResult:
+    """Step one co-simulation through ``sim_seconds`` of simulated time and time its stages."""
+    from v2i2v.sim.cosim import CoSimulation, RunConfig
+    from v2i2v.twin.local import PerceptionConfig
+
+    cfg = RunConfig(site=site, controller=controller, passages=10**6, seed=seed,
+                    perception=PerceptionConfig(enabled=perception))
+    cosim = CoSimulation(cfg)
+    acc: dict[str, float] = defaultdict(float)
+    cosim.start()
+    try:
+        sim = cosim.sim
+        sim.step = _timed(sim.step, acc, "sumo_step")
+        sim.road_users = _timed(sim.road_users, acc, "road_users")
+        if cosim.twin is not None:
+            cosim.twin.tick = _timed(cosim.twin.tick, acc, "perception")
+        cosim.controller.act = _timed(cosim.controller.act, acc, "controller")
+        cosim.tracker.update = _timed(cosim.tracker.update, acc, "metrics")
+        steps = round(sim_seconds / cfg.step_length_s)
+        users = 0
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            cosim.step()
+            users += len(cosim.users)
+        wall = time.perf_counter() - t0
+    finally:
+        cosim.close()
+    stage_s = {k: acc[k] for k in STAGES}
+    stage_s["other"] = max(wall - sum(stage_s.values()), 0.0)
+    return BenchResult(site=cosim.site.name, controller=controller, perception=perception,
+                       sim_seconds=steps * cfg.step_length_s, steps=steps, wall_s=wall, stage_s=stage_s,
+                       road_users_mean=users / max(steps, 1))
+
+
+def _table(results: list[BenchResult], perception_cost: dict[tuple[str, str], float]):
+    from rich.table import Table
+
+    table = Table(title="v2i2v co-simulation benchmark (ms per step unless noted)")
+    for col in ("site", "controller", "perception", "users", "ms/step", "wall s/sim s", "RTF", *STAGES, "other",
+                "perception cost s/sim s"):
+        table.add_column(col, justify="left" if col in ("site", "controller") else "right")
+    for r in results:
+        per = [1e3 * r.stage_s[k] / max(r.steps, 1) for k in (*STAGES, "other")]
+        cost = perception_cost.get((r.site, r.controller)) if r.perception else None
+        table.add_row(r.site, r.controller, "on" if r.perception else "off", f"{r.road_users_mean:.1f}",
+                      f"{r.ms_per_step:.2f}", f"{r.wall_per_sim_s:.3f}", f"{r.real_time_factor:.1f}",
+                      *(f"{v:.2f}" for v in per), "" if cost is None else f"{cost:.3f}")
+    return table
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    """Run the benchmark from the command line; returns what it writes to ``bench.json``."""
+    from rich.console import Console
+
+    from v2i2v.controllers import CONTROLLERS
+    from v2i2v.sites.site import bundled_sites
+
+    parser = argparse.ArgumentParser(prog="python -m v2i2v.bench", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--sim-seconds", type=float, default=60.0, help="simulated time per case [s]")
+    parser.add_argument("--sites", nargs="+", default=None, help="sites (default: every bundled site)")
+    parser.add_argument("--controllers", nargs="+", default=None,
+                        help=f"controllers (default: those of {', '.join(DEFAULT_CONTROLLERS)} that exist)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of every run")
+    parser.add_argument("--no-perception-off", action="store_true", help="skip the perception-off runs")
+    parser.add_argument("--out", type=Path, default=Path("runs/bench"), help="folder for bench.json")
+    args = parser.parse_args(argv)
+    if not args.sim_seconds > 0:
+        parser.error("--sim-seconds must be positive")
+    sites = args.sites or bundled_sites()
+    controllers = args.controllers or [c for c in DEFAULT_CONTROLLERS if c in CONTROLLERS]
+    unknown = [c for c in controllers if c not in CONTROLLERS]
+    if unknown:
+        parser.error(f"unknown controllers {', '.join(unknown)} (controllers: {', '.join(CONTROLLERS)})")
+
+    console = Console()
+    results: list[BenchResult] = []
+    cost: dict[tuple[str, str], float] = {}
+    for site in sites:
+        for controller in controllers:
+            modes = (True,) if args.no_perception_off else (True, False)
+            by_mode = {}
+            for on in modes:
+                console.log(f"{site} / {controller} / perception {'on' if on else 'off'}: "
+                            f"{args.sim_seconds:g} simulated s")
+                by_mode[on] = run_case(site, controller, args.sim_seconds, perception=on, seed=args.seed)
+                results.append(by_mode[on])
+            if False in by_mode:
+                r = by_mode[True]
+                # the twin's own time, and the whole-loop difference (perception also changes the traffic)
+                cost[(r.site, controller)] = r.stage_s["perception"] / r.sim_seconds
+    console.print(_table(results, cost))
+
+    out = {
+        "sim_seconds": args.sim_seconds,
+        "seed": args.seed,
+        "cases": [r.as_dict() for r in results],
+        "perception_cost": [
+            {"site": s, "controller": c, "twin_tick_s_per_sim_s": v,
+             "loop_on_minus_off_s_per_sim_s": next(
+                 r.wall_per_sim_s for r in results if (r.site, r.controller, r.perception) == (s, c, True))
+             - next(r.wall_per_sim_s for r in results if (r.site, r.controller, r.perception) == (s, c, False))}
+            for (s, c), v in cost.items()
+        ],
+    }
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "bench.json").write_text(json.dumps(out, indent=2))
+    console.print(f"written {args.out / 'bench.json'}")
+    return out
+
+
+if __name__ == "__main__":
+    main()
