@@ -82,3 +82,20 @@ def test_top_level_cli_py_runs_the_same_app():
     res = subprocess.run([sys.executable, str(ROOT / "cli.py"), "sites"], capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
     assert "tokushima" in res.stdout
+
+
+def test_evaluate_runs_a_small_batch_in_processes(tmp_path):
+    out = tmp_path / "eval"
+    res = run("evaluate", "--sites", "hyogo", "--controllers", "rule", "--seeds", "0-1", "--passages", "1",
+              "--workers", "2", "--out", str(out))
+    assert res.exit_code == 0, res.output
+    runs = pd.read_csv(out / "runs.csv")
+    assert list(runs["seed"]) == [0, 1] and (runs["passages"] == 1).all()
+    table = pd.read_csv(out / "table.csv")
+    assert len(table) == 1 and "conflict_rate_mean" in table.columns
+    assert (out / "hyogo" / "rule" / "seed1" / "passages.parquet").exists()
+
+
+def test_evaluate_rejects_unknown_site(tmp_path):
+    res = run("evaluate", "--sites", "hyogo,nowhere", "--out", str(tmp_path / "e"))
+    assert res.exit_code != 0 and "unknown site 'nowhere'" in res.output

@@ -125,6 +125,62 @@ def simulate(
     console.print(f"results in {out}/")
 
 
+@app.command()
+def evaluate(
+    sites_: str = typer.Option("hyogo,fukuoka,tokushima", "--sites", help="Comma-separated sites."),
+    controllers: str = typer.Option("rule,rsu-fcfs", "--controllers", help="Comma-separated controllers."),
+    seeds: str = typer.Option("0", "--seeds", help="Seeds: '0-19', '0,3,5' or '7'."),
+    passages: int = typer.Option(200, "--passages", help="CAV passages per run."),
+    scenario: Optional[str] = typer.Option(None, "--scenario", help="Scripted scenario (campus)."),
+    pedestrian: bool = typer.Option(True, "--pedestrian/--no-pedestrian", help="Include the scenario's pedestrian."),
+    workers: int = typer.Option(2, "--workers", help="Parallel processes (libsumo: one simulation per process)."),
+    out: Path = typer.Option(Path("runs/eval"), "--out", help="Output folder."),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Replace runs already in --out."),
+) -> None:
+    """Batch evaluation: every site x controller x seed, in parallel processes; writes runs.csv and table.csv."""
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+    from rich.table import Table
+
+    from v2i2v.config import ConfigError
+    from v2i2v.evaluate import aggregate, jobs_for, parse_seeds, run_batch
+    from v2i2v.io.results import OutputError
+    from v2i2v.sim.cosim import CoSimulation, RunConfig
+    from v2i2v.sites.site import load_site
+
+    console = Console()
+    try:
+        site_list = [s.strip() for s in sites_.split(",") if s.strip()]
+        for s in site_list:
+            load_site(s)
+        base = RunConfig(site=site_list[0], passages=passages, scenario=scenario, scenario_pedestrian=pedestrian)
+        jobs = jobs_for(base, site_list, [c.strip() for c in controllers.split(",") if c.strip()],
+                        parse_seeds(seeds), out)
+        for job in jobs:
+            CoSimulation(job.config)  # validates the scenario against the site
+            if not overwrite and (job.out / "summary.json").exists():
+                raise OutputError(f"{job.out} holds another run; pass --overwrite")
+    except (ConfigError, OutputError, ValueError) as exc:
+        fail(str(exc))
+        return
+    out.mkdir(parents=True, exist_ok=True)
+    with Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
+                  TimeElapsedColumn(), console=console) as progress:
+        task = progress.add_task("runs", total=len(jobs))
+        runs = run_batch(jobs, workers=workers, overwrite=overwrite,
+                         on_done=lambda row: progress.advance(task))
+    runs.to_csv(out / "runs.csv", index=False)
+    table = aggregate(runs)
+    table.to_csv(out / "table.csv", index=False)
+    view = Table(title=f"v2i2v evaluate ({len(jobs)} runs)")
+    for col in table.columns:
+        view.add_column(str(col))
+    for _, row in table.iterrows():
+        view.add_row(*[f"{v:.4g}" if isinstance(v, float) else str(v) for v in row])
+    console.print(view)
+    console.print(f"results in {out}/ (runs.csv, table.csv)")
+
+
 def main() -> None:  # pragma: no cover - entry point
     app()
 
