@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import sys
 import time
 from collections import defaultdict
 from pathlib import Path
@@ -40,12 +41,17 @@ class BenchResult:
     sim_seconds: float  # simulated time stepped [s]
     steps: int  # simulation steps [-]
     wall_s: float  # wall time of the stepping loop [s]
+    cpu_s: float  # CPU time of this process in the loop [s] (steadier than wall time on a shared machine)
     stage_s: dict[str, float]  # wall time per stage, STAGES plus "other" [s]
     road_users_mean: float  # mean snapshot size [-]
 
     @property
     def ms_per_step(self) -> float:
         return 1e3 * self.wall_s / max(self.steps, 1)
+
+    @property
+    def cpu_ms_per_step(self) -> float:
+        return 1e3 * self.cpu_s / max(self.steps, 1)
 
     @property
     def wall_per_sim_s(self) -> float:
@@ -57,7 +63,7 @@ class BenchResult:
 
     def as_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
-        d.update(ms_per_step=self.ms_per_step, wall_per_sim_s=self.wall_per_sim_s,
+        d.update(ms_per_step=self.ms_per_step, cpu_ms_per_step=self.cpu_ms_per_step, wall_per_sim_s=self.wall_per_sim_s,
                  real_time_factor=self.real_time_factor,
                  stage_ms_per_step={k: 1e3 * v / max(self.steps, 1) for k, v in self.stage_s.items()})
         return d
@@ -94,32 +100,33 @@ def run_case(site: str, controller: str, sim_seconds: float, perception: bool = 
         cosim.tracker.update = _timed(cosim.tracker.update, acc, "metrics")
         steps = round(sim_seconds / cfg.step_length_s)
         users = 0
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for _ in range(steps):
             cosim.step()
             users += len(cosim.users)
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     finally:
         cosim.close()
     stage_s = {k: acc[k] for k in STAGES}
     stage_s["other"] = max(wall - sum(stage_s.values()), 0.0)
     return BenchResult(site=cosim.site.name, controller=controller, perception=perception,
-                       sim_seconds=steps * cfg.step_length_s, steps=steps, wall_s=wall, stage_s=stage_s,
+                       sim_seconds=steps * cfg.step_length_s, steps=steps, wall_s=wall, cpu_s=cpu, stage_s=stage_s,
                        road_users_mean=users / max(steps, 1))
 
 
 def _table(results: list[BenchResult], perception_cost: dict[tuple[str, str], float]):
     from rich.table import Table
 
-    table = Table(title="v2i2v co-simulation benchmark (ms per step unless noted)")
-    for col in ("site", "controller", "perception", "users", "ms/step", "wall s/sim s", "RTF", *STAGES, "other",
-                "perception cost s/sim s"):
+    table = Table(title="v2i2v co-simulation benchmark: wall ms per step, by stage, unless noted")
+    for col in ("site", "controller", "perc.", "users", "ms/step", "cpu ms/step", "wall s/sim s", "RTF", *STAGES,
+                "other", "perc. s/sim s"):
         table.add_column(col, justify="left" if col in ("site", "controller") else "right")
     for r in results:
         per = [1e3 * r.stage_s[k] / max(r.steps, 1) for k in (*STAGES, "other")]
         cost = perception_cost.get((r.site, r.controller)) if r.perception else None
         table.add_row(r.site, r.controller, "on" if r.perception else "off", f"{r.road_users_mean:.1f}",
-                      f"{r.ms_per_step:.2f}", f"{r.wall_per_sim_s:.3f}", f"{r.real_time_factor:.1f}",
+                      f"{r.ms_per_step:.2f}", f"{r.cpu_ms_per_step:.2f}", f"{r.wall_per_sim_s:.3f}",
+                      f"{r.real_time_factor:.1f}",
                       *(f"{v:.2f}" for v in per), "" if cost is None else f"{cost:.3f}")
     return table
 
@@ -148,7 +155,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     if unknown:
         parser.error(f"unknown controllers {', '.join(unknown)} (controllers: {', '.join(CONTROLLERS)})")
 
-    console = Console()
+    console = Console() if sys.stdout.isatty() else Console(width=220)  # a log file gets the whole table
     results: list[BenchResult] = []
     cost: dict[tuple[str, str], float] = {}
     for site in sites:

@@ -75,6 +75,7 @@ def simulate(
     sumo_option: list[str] = typer.Option([], "--sumo-option", help='Extra SUMO options, e.g. "--fcd-output fcd.xml" (repeatable).'),
     gui: bool = typer.Option(False, "--gui", help="Open sumo-gui (needs a display)."),
     overwrite: bool = typer.Option(False, "--overwrite", help="Replace a run already in --out."),
+    show_perception: bool = typer.Option(False, "--show-perception", help="Write perception.png: what the RSU and one CAV see at a blind-spot moment."),
 ) -> None:
     """Run a site until PASSAGES CAV passages are done; write config, passages, events and summary."""
     from rich.console import Console
@@ -97,7 +98,8 @@ def simulate(
         config = RunConfig(site=site, controller=controller, passages=passages, seed=seed, scenario=scenario,
                            scenario_pedestrian=pedestrian, step_length_s=step_length,
                            decision_interval_s=interval, warmup_s=warmup, radius_m=radius, downlink=link,
-                           sumo_options=list(sumo_option), gui=gui)
+                           sumo_options=list(sumo_option), gui=gui,
+                           perception_picture=str(out / "perception.png") if show_perception else None)
         cosim = CoSimulation(config)
         writer = RunWriter(out, overwrite=overwrite, passage_columns=PASSAGE_COLUMNS, event_columns=EVENT_COLUMNS)
     except (ConfigError, OutputError, ValueError) as exc:
@@ -122,6 +124,8 @@ def simulate(
         raise typer.Exit(code=130)
     if result.summary.get("stopped_by"):
         console.print(f"[yellow]stopped by {result.summary['stopped_by']} after {len(result.passages)} passages[/]")
+    if show_perception and (out / "perception.png").exists():
+        console.print(f"perception picture: {out / 'perception.png'}")
     console.print(f"results in {out}/")
 
 

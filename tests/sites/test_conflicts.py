@@ -11,7 +11,7 @@ import sumolib
 from shapely.geometry import Point
 
 from v2i2v.sites.conflicts import (
-    ConflictMap, areas_by_lane, conflict_areas, conflict_map, path_to_conflicts, route_internal_lanes, route_lanes,
+    VEHICLE_HALF_WIDTH_M, ConflictMap, areas_by_lane, conflict_areas, conflict_map, path_to_conflicts, route_internal_lanes, route_lanes,
 )
 from v2i2v.sites.site import RSUConfig, Route, Site, SiteConfig, bundled_sites, load_site
 from v2i2v.sim.simulation import sumo_binary
@@ -129,18 +129,18 @@ def test_path_to_conflicts_matches_the_geometry(site):
     stop_line = lane_len - 50.0
     assert all(stop_line - 1e-6 <= s_in < stop_line + 20.0 for s_in in enters)
     # Driving on the left, S->N first crosses the westbound lane, then the eastbound one:
-    # 4 m of crosswalk and 3.2 m of lane into the straight connection.
+    # 4 m of crosswalk and 3.2 m of lane into the straight connection. The span is where
+    # two vehicle bands (2.3 m) meet, in the middle of the 3.2 m square.
     (cross,) = _area(site, "sn", "we")
     s_in, s_out = next((a, b) for area, a, b in found if area.id == cross.id)
-    assert s_in == pytest.approx(stop_line + 7.2, abs=0.3)
-    assert s_out - s_in == pytest.approx(3.2, abs=0.3)
-    # The point on the centreline at s_in touches the polygon; a metre short of it does not.
-    line = sumolib.geomhelper
+    band = 2 * VEHICLE_HALF_WIDTH_M
+    assert s_in == pytest.approx(stop_line + 7.2 + (3.2 - band) / 2, abs=0.05)
+    assert s_out - s_in == pytest.approx(band, abs=0.05)
+    # A metre past s_in the centreline is inside the area; a metre short of the area it is not.
     shape = net.getLane("SC_1").getShape() + net.getLane(":C_1_0").getShape()[1:]
-    at = Point(line.positionAtShapeOffset(shape, 50.0 + s_in + 0.05))
-    short = Point(line.positionAtShapeOffset(shape, 50.0 + s_in - 1.0))
-    assert cross.polygon.distance(at) < 0.1
-    assert cross.polygon.distance(short) > 0.5
+    point = lambda s: Point(sumolib.geomhelper.positionAtShapeOffset(shape, 50.0 + s))  # noqa: E731
+    assert cross.polygon.contains(point(s_in + 1.0))
+    assert cross.polygon.distance(point(s_in - (3.2 - band) / 2 - 1.0)) > 0.9
     # Moving the front moves every distance by the same amount.
     later = path_to_conflicts(site, ["SC", "CN"], "SC_1", 60.0)
     assert np.allclose([a - b for (_, a, _), (_, b, _) in zip(found, later)], 10.0)

@@ -19,9 +19,23 @@ def _fcfs() -> Controller:
     return FCFSController()
 
 
+def _autoware() -> Controller:
+    from v2i2v.controllers.autoware import AutowareController
+
+    return AutowareController()
+
+
+def _coop() -> Controller:
+    from v2i2v.controllers.autoware import CoopPerceptionController
+
+    return CoopPerceptionController()
+
+
 CONTROLLERS: dict[str, Callable[[], Controller]] = {
     "rule": _rule,
     "rsu-fcfs": _fcfs,
+    "autoware": _autoware,
+    "coop-perception": _coop,
 }
 """Controller name -> factory."""
 

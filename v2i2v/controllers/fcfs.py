@@ -42,7 +42,7 @@ class FCFSConfig:
     buffer_s: float = 1.0  # time kept free between two road users' occupancy of one area [s]
     horizon_s: float = 30.0  # occupancy predicted to start later than this is ignored [s]
     lookahead_m: float = 150.0  # conflict areas further along the path are not reserved yet [m]
-    stop_margin_m: float = 0.5  # distance kept before a red stop line [m]
+    stop_margin_m: float = 0.5  # distance kept before a red stop line or an area the CAV waits for [m]
     ped_reach_m: float = 2.0  # a pedestrian this close to a crossing and walking onto it holds it [m]
     ped_radius_m: float = 0.5  # a pedestrian's extent along the crossing [m]
     ped_min_speed_mps: float = 0.5  # slowest walking speed assumed for a moving pedestrian [m/s]
@@ -67,7 +67,10 @@ class _Plan:
     leader_speed: float = 0.0  # [m/s]
     committed: bool = False  # cannot stop before its next area
     slot: float | None = None  # time the front reaches its first not-entered area [s]
+    earliest: float | None = None  # the earliest it could [s]
     s_first: float | None = None  # distance to that area [m]
+    lane_change: int = 0  # direction of the lane change to make now (+1 towards the median)
+    lane_end: float | None = None  # distance to the end of a lane it still has to leave [m]
 
 
 class FCFSController(Controller):
@@ -81,12 +84,18 @@ class FCFSController(Controller):
         self.arrival: dict[str, float] = {}  # CAV id -> time it came under control [s]
         self.slots: dict[str, float] = {}  # CAV id -> absolute time of its slot at its first area [s]
         self.reservations: dict[str, list[tuple[str, float, float]]] = {}  # CAV id -> (area id, t_in, t_out) [s, absolute]
+        self._lc: dict[str, str] = {}  # CAV id -> target lane of the lane change under way
+        self._lc_need: dict[tuple[str, ...], tuple[str, int, float] | None] = {}
+        self._upstream: dict[str, list[tuple[str, float]]] = {}
 
     def reset(self, ctx: ControlContext) -> None:
         super().reset(ctx)
         self.arrival.clear()
         self.slots.clear()
         self.reservations.clear()
+        self._lc.clear()
+        self._lc_need.clear()
+        self._upstream.clear()
         cav = ctx.site.config.cav
         self.idm = IDMParams(a_max=cav.accel_mps2, b_comf=cav.decel_mps2, min_gap_m=cav.min_gap_m,
                              time_headway_s=cav.tau_s)
@@ -103,6 +112,7 @@ class FCFSController(Controller):
             del self.arrival[vid]
             self.slots.pop(vid, None)
             self.reservations.pop(vid, None)
+            self._lc.pop(vid, None)
 
         rows = view.index()
         occupancy = self._lane_occupancy(view)
@@ -122,7 +132,7 @@ class FCFSController(Controller):
         plans.sort(key=lambda p: (not p.committed, self.arrival[p.vid], p.s_first or 0.0, p.vid))
         for plan in plans:
             self._schedule(plan, held, now)
-            commands[plan.vid] = Command(self._accel(plan))
+            commands[plan.vid] = Command(self._accel(plan), lane_change=plan.lane_change)
         return commands
 
     # -- road users the RSU does not drive ------------------------------------------------------
@@ -152,25 +162,26 @@ class FCFSController(Controller):
         """Predicted occupancy of every vehicle the RSU does not drive.
 
         Entry: at its current speed (no faster than the vehicle ahead of it on its lane),
-        with its current acceleration if it is speeding up; a vehicle standing still holds
-        nothing until it moves. Exit: a slow start from the entry speed.
+        with its current acceleration if it is speeding up; a vehicle standing before an
+        area holds it only once it moves. Exit: a slow start from the entry speed; a
+        vehicle inside an area holds it until then even when standing. Vehicles queued
+        behind a controlled CAV on its lane are left out: they cannot enter before it.
         """
         cfg, hdv = self.config, self.ctx.site.config.hdv
         speed, accel, length = view.speed.tolist(), view.accel.tolist(), view.length.tolist()
         routes = self.ctx.cav_routes
         picked: list[tuple[LanePath, float, float, float, float]] = []  # (path, s_front, v, a, length)
         for lane, items in occupancy.items():
-            for j, (pos, i) in enumerate(items):
+            for j in range(len(items) - 1, -1, -1):  # front to back
+                pos, i = items[j]
                 vid = view.ids[i]
                 if vid in active:
-                    continue
+                    break  # the rest queue behind a CAV the RSU drives: they follow it through
                 v = speed[i]
                 if j + 1 < len(items):  # queued: no faster than the one ahead
                     v = min(v, speed[items[j + 1][1]])
                 a = min(max(accel[i], 0.0), hdv.accel_mps2)
                 reach = min(cfg.lookahead_m, v * cfg.horizon_s + 0.5 * a * cfg.horizon_s ** 2)
-                if reach <= 0.0:
-                    continue
                 route = routes.get(vid)
                 path = self.map.path(route.edges, lane) if route is not None else None
                 for p in [path] if path is not None else self.map.lane_paths(lane):
@@ -191,9 +202,10 @@ class FCFSController(Controller):
         d_in = np.concatenate([p.area_in for p, *_ in picked]) - s_f
         d_out = np.concatenate([p.area_out for p, *_ in picked]) - s_f + veh_len
         t_in = travel_time(d_in, v, a, np.maximum(v, v_lane))
-        t_out = travel_time(d_out, np.minimum(v, v_chain), cfg.hdv_exit_accel_mps2, v_chain)
-        keep = (d_out > 0.0) & (t_in <= cfg.horizon_s)
-        for area, t0, t1 in zip(k[keep].tolist(), t_in[keep].tolist(), np.maximum(t_in, t_out)[keep].tolist()):
+        t_out = t_in + travel_time(d_out - np.maximum(d_in, 0.0), np.minimum(v, v_chain), cfg.hdv_exit_accel_mps2,
+                                   v_chain)
+        keep = (d_out > 0.0) & ((d_in <= 0.0) | (t_in <= cfg.horizon_s))  # inside, or coming
+        for area, t0, t1 in zip(k[keep].tolist(), t_in[keep].tolist(), t_out[keep].tolist()):
             held.setdefault(area, []).append((t0, t1))
 
     def _hold_pedestrians(self, view: RoadUsers, held: dict, signals: dict) -> None:
@@ -283,7 +295,8 @@ class FCFSController(Controller):
                 break
             v_max = min(v_max, speed)
         plan.v_max = v_max
-        # Leader: the nearest vehicle ahead on the path's lanes.
+        # Leader: the nearest vehicle ahead on the path's lanes, or on a movement from the
+        # same lane that has not yet diverged from the path's.
         for j, lane_j in enumerate(path.lanes):
             base = path.starts[j] - s_f
             if base > cfg.lookahead_m:
@@ -297,6 +310,19 @@ class FCFSController(Controller):
                     gap = ahead - float(view.length[r])
                     if gap < best:
                         best, plan.leader_speed = gap, float(view.speed[r])
+            hit = self.map.movement_of(lane_j)
+            if hit is not None and hit[1] == 0:
+                for sibling, shared in self.map.siblings[hit[0].id]:
+                    offset = 0.0
+                    for lane_k in self.map.movements[sibling].lanes:
+                        for pos, r in occupancy.get(lane_k, ()):
+                            s_k = offset + pos * self.map.lane_scale(lane_k)
+                            ahead = base + s_k
+                            if r != i and ahead > 0.0 and s_k - float(view.length[r]) < shared:
+                                gap = ahead - float(view.length[r])
+                                if gap < best:
+                                    best, plan.leader_speed = gap, float(view.speed[r])
+                        offset += self.map.shape_length(lane_k)
             if best < math.inf:
                 plan.leader_gap = best
                 break
@@ -304,7 +330,75 @@ class FCFSController(Controller):
         if future:
             plan.s_first = min(future)
             plan.committed = stopping_distance(v, cav.emergency_decel_mps2) > plan.s_first
+        self._plan_lane_change(plan, path, s_f, float(view.lane_pos[i]), view, occupancy)
         return plan
+
+    def _lane_change_of(self, path: LanePath) -> tuple[str, int, float] | None:
+        """(target lane, direction, end of the current lane [m]) where the path's next movement
+        leaves from another lane of the current edge (an acceleration lane that ends)."""
+        key = path.lanes[:2]
+        if key not in self._lc_need:
+            need = None
+            hit = self.map.movement_of(path.lanes[1]) if len(path.lanes) > 1 and not path.lanes[0].startswith(":") else None
+            if hit is not None and hit[0].from_lane != path.lanes[0]:
+                edge, _, idx = path.lanes[0].rpartition("_")
+                t_edge, _, t_idx = hit[0].from_lane.rpartition("_")
+                if t_edge == edge:
+                    need = (hit[0].from_lane, 1 if int(t_idx) > int(idx) else -1, path.starts[1])
+            self._lc_need[key] = need
+        return self._lc_need[key]
+
+    def _upstream_of(self, lane: str) -> list[tuple[str, float]]:
+        """(lane, distance from its start to the start of ``lane`` [m]) for the movements into
+        ``lane`` and the lanes they leave from."""
+        if lane not in self._upstream:
+            out = []
+            for mv in self.map.movements.values():
+                if mv.to_lane != lane or mv.is_crossing:
+                    continue
+                total = sum(self.map.shape_length(x) for x in mv.lanes)
+                offset = 0.0
+                for x in mv.lanes:
+                    out.append((x, total - offset))
+                    offset += self.map.shape_length(x)
+                out.append((mv.from_lane, total + self.map.shape_length(mv.from_lane)))
+            self._upstream[lane] = out
+        return self._upstream[lane]
+
+    def _plan_lane_change(self, plan: _Plan, path: LanePath, s_f: float, lane_pos: float, view: RoadUsers,
+                          occupancy: dict) -> None:
+        """Change lanes into a safe gap (for itself and its new follower) or get ready to stop
+        before the lane ends; once started, go through with it."""
+        need = self._lane_change_of(path)
+        if need is None:
+            self._lc.pop(plan.vid, None)
+            return
+        target, direction, end_s = need
+        plan.lane_end = end_s - s_f
+        v, cav = plan.v, self.ctx.site.config.cav
+        front, rear = lane_pos * self.map.lane_scale(target), lane_pos * self.map.lane_scale(target) - plan.length
+        lead_gap, lead_v, lag_gap, lag_v = math.inf, 0.0, math.inf, 0.0
+        candidates = [(pos * self.map.lane_scale(target), r) for pos, r in occupancy.get(target, ())]
+        for lane, dist in self._upstream_of(target):
+            candidates += [(pos * self.map.lane_scale(lane) - dist, r) for pos, r in occupancy.get(lane, ())]
+        for pos, r in candidates:
+            if r == plan.row:
+                continue
+            length = float(view.length[r])
+            if pos - length / 2.0 >= front - plan.length / 2.0:
+                if pos - length - front < lead_gap:
+                    lead_gap, lead_v = pos - length - front, float(view.speed[r])
+            elif rear - pos < lag_gap:
+                lag_gap, lag_v = rear - pos, float(view.speed[r])
+        a_lead = idm_accel(v, max(v, plan.v_max), lead_gap, v - lead_v, self.idm)
+        safe = min(lead_gap, lag_gap) >= self.idm.min_gap_m and a_lead >= -cav.decel_mps2
+        if safe and lag_gap < math.inf:
+            safe = idm_accel(lag_v, max(lag_v, plan.v_max), lag_gap, lag_v - v, self.idm) >= -cav.decel_mps2
+        if self._lc.get(plan.vid) == target or (safe and plan.lane_end - self.config.stop_margin_m > v * 1.0):
+            self._lc[plan.vid] = target
+            plan.lane_change = direction
+            if lead_gap < plan.leader_gap:
+                plan.leader_gap, plan.leader_speed = lead_gap, lead_v
 
     def _schedule(self, plan: _Plan, held: dict[int, list[tuple[float, float]]], now: float) -> None:
         """Give ``plan`` its slot and add its occupancy to ``held``."""
@@ -313,6 +407,7 @@ class FCFSController(Controller):
         v, vm = plan.v, plan.v_max
         windows: list[tuple[int, float, float]] = []
         if plan.s_first is None:
+            self.slots.pop(plan.vid, None)
             for k, _, s_out in plan.areas:
                 windows.append((k, 0.0, travel_time(s_out, v, a_max, vm)))
         else:
@@ -322,6 +417,7 @@ class FCFSController(Controller):
                 behind = s0 + cav.min_gap_m - plan.leader_gap
                 if behind > 0.0:
                     T = max(T, travel_time(behind, plan.leader_speed, a_max, vm))
+            plan.earliest = T
             future = [(k, s_in, s_out) for k, s_in, s_out in plan.areas if s_in > 0.0]
 
             def occupancy(T: float) -> list[tuple[int, float, float]]:
@@ -361,13 +457,23 @@ class FCFSController(Controller):
         cav, dt = self.ctx.site.config.cav, self.ctx.step_length_s
         v, vm = plan.v, plan.v_max
         a = min(cav.accel_mps2, max(-cav.decel_mps2, (vm - v) / dt))
-        if plan.slot is not None and not plan.committed:
-            a = min(a, accel_to_arrive(v, plan.s_first, plan.slot, vm, cav.accel_mps2, cav.decel_mps2, dt))
+        if plan.slot is not None and not plan.committed and plan.slot > plan.earliest + 1e-3:
+            # Aim a margin short of the area: a CAV that waits stands clear of it.
+            a = min(a, accel_to_arrive(v, plan.s_first - self.config.stop_margin_m, plan.slot, vm,
+                                       cav.accel_mps2, cav.decel_mps2, dt))
         if plan.leader_gap < math.inf:
             a = min(a, idm_accel(v, max(vm, v), plan.leader_gap, v - plan.leader_speed, self.idm))
-        if plan.stop_at is not None:  # a red light: a standing obstacle just past the stop line
-            gap = plan.stop_at + self.idm.min_gap_m - self.config.stop_margin_m
-            a = min(a, idm_accel(v, max(vm, v), max(gap, 0.0), v, self.idm),
-                    accel_to_stop(v, plan.stop_at - self.config.stop_margin_m, cav.emergency_decel_mps2)
-                    if stopping_distance(v, cav.decel_mps2) >= plan.stop_at - self.config.stop_margin_m else a)
+        if plan.stop_at is not None:  # a red light
+            a = min(a, self._stop_before(v, vm, plan.stop_at))
+        if plan.lane_end is not None and not plan.lane_change:  # no gap yet: be ready to stop at the lane's end
+            a = min(a, self._stop_before(v, vm, plan.lane_end))
         return float(min(cav.accel_mps2, max(-cav.emergency_decel_mps2, a)))
+
+    def _stop_before(self, v: float, vm: float, distance: float) -> float:
+        """Approach a point ``distance`` ahead as a standing obstacle, braking harder than
+        comfortable only if it must."""
+        cav, margin = self.ctx.site.config.cav, self.config.stop_margin_m
+        a = idm_accel(v, max(vm, v), max(distance + self.idm.min_gap_m - margin, 0.0), v, self.idm)
+        if stopping_distance(v, cav.decel_mps2) >= distance - margin:
+            a = min(a, accel_to_stop(v, distance - margin, cav.emergency_decel_mps2))
+        return a

@@ -38,6 +38,13 @@ def idm_accel(v, v0, gap, dv, params: IDMParams):
     deceleration: the caller bounds the result by its physical limits.
     """
     p = params
+    if not isinstance(v, np.ndarray) and not isinstance(gap, np.ndarray) and not isinstance(dv, np.ndarray) \
+            and not isinstance(v0, np.ndarray):
+        free = 1.0 - (max(float(v), 0.0) / max(float(v0), _EPS)) ** p.delta
+        if gap == math.inf:
+            return p.a_max * free
+        s_star = p.min_gap_m + max(0.0, v * p.time_headway_s + v * dv / (2.0 * math.sqrt(p.a_max * p.b_comf)))
+        return p.a_max * (free - (s_star / max(float(gap), 1e-3)) ** 2)
     v = np.asarray(v, dtype=float)
     gap = np.asarray(gap, dtype=float)
     free = 1.0 - (np.maximum(v, 0.0) / np.maximum(v0, _EPS)) ** p.delta
@@ -84,11 +91,15 @@ def travel_time(distance, v, a_max, v_max):
     v = np.maximum(np.asarray(v, dtype=float), 0.0)
     a = np.maximum(np.asarray(a_max, dtype=float), 0.0)
     vm = np.maximum(np.asarray(v_max, dtype=float), v)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        d_acc = np.where(a > 0.0, (vm * vm - v * v) / (2.0 * a), np.inf)
-        t_acc = 2.0 * d / (np.sqrt(v * v + 2.0 * a * d) + v)  # (sqrt(v^2 + 2ad) - v) / a, stable for a -> 0
-        t_cruise = (vm - v) / np.where(a > 0.0, a, 1.0) + (d - d_acc) / vm
-    t = np.where(d <= d_acc, t_acc, t_cruise)
+    accelerates = a > 0.0
+    a_safe = np.where(accelerates, a, 1.0)
+    d_acc = (vm * vm - v * v) / (2.0 * a_safe)
+    cruising = accelerates & (d > d_acc)
+    root = np.sqrt(v * v + 2.0 * a * d) + v
+    t_acc = 2.0 * d / np.where(root > 0.0, root, 1.0)  # (sqrt(v^2 + 2ad) - v) / a, stable for a -> 0
+    t_acc = np.where(root > 0.0, t_acc, np.inf)
+    t_cruise = (vm - v) / a_safe + (d - d_acc) / np.where(vm > 0.0, vm, 1.0)
+    t = np.where(cruising, t_cruise, t_acc)
     t = np.where(d <= 0.0, 0.0, t)
     return float(t) if t.ndim == 0 else t
 
@@ -107,16 +118,20 @@ def _travel_time_scalar(d: float, v: float, a: float, vm: float) -> float:
 
 
 def _arrival(v: float, distance: float, t_arrive: float, v_max: float, a_max: float, b_comf: float,
-             dt: float | None) -> tuple[float, float]:
+             dt: float | None, v_creep: float) -> tuple[float, float]:
     """(acceleration now, speed at the point) of the profile :func:`accel_to_arrive` follows."""
     d, T = distance, t_arrive
     v = max(v, 0.0)
     step = (lambda target: (target - v) / dt) if dt else (lambda target: math.inf if target > v else -math.inf)
     to_limit = min(a_max, max(-b_comf, step(v_max)))
+
+    def stop_at_point() -> tuple[float, float]:
+        if v < 0.1 * v_creep:  # (nearly) standing: stand still
+            return (-v / dt if dt else 0.0), 0.0
+        return -v * v / (2.0 * max(d, _EPS)), 0.0
+
     if d <= _EPS:
-        if T > 1e-6:  # at the point too early: hold at standstill
-            return (-v / dt if dt else -b_comf) if v > 0.0 else 0.0, 0.0
-        return to_limit, v
+        return (stop_at_point() if T > 1e-6 else (to_limit, v))
     t_early = travel_time(d, v, a_max, v_max)
     if T <= t_early + 1e-6:
         # Cannot be early: go as fast as allowed.
@@ -126,20 +141,21 @@ def _arrival(v: float, distance: float, t_arrive: float, v_max: float, a_max: fl
         # Accelerate gently to v_max, then cruise, passing the point at T.
         return min(a_max, (v_max - v) ** 2 / (2.0 * (v_max * T - d))), v_max
     if v * T <= d:
-        # Constant acceleration, arriving at T below v_max.
-        return 2.0 * (d - v * T) / (T * T), 2.0 * d / T - v
+        # Constant acceleration, arriving at T below v_max (unless that is a creep).
+        v_f = 2.0 * d / T - v
+        return (2.0 * (d - v * T) / (T * T), v_f) if v_f >= v_creep else stop_at_point()
     # Too early at the current speed: brake at b_comf to a cruise speed v_c that arrives at T.
     b = b_comf
     disc = (v - b * T) ** 2 + 2.0 * b * d - v * v
     v_c = (v - b * T) + math.sqrt(disc) if disc >= 0.0 else -1.0
-    if v_c >= 0.0:
+    if v_c >= v_creep:
         return max(-b, step(v_c)), v_c
-    # Even b_comf cannot wait that long: stop at the point (harder than b_comf).
-    return -v * v / (2.0 * d), 0.0
+    # Waiting that long means stopping: stop at the point (harder than b_comf if it is close).
+    return stop_at_point()
 
 
 def accel_to_arrive(v: float, distance: float, t_arrive: float, v_max: float, a_max: float, b_comf: float,
-                    dt: float | None = None) -> float:
+                    dt: float | None = None, v_creep: float = 1.0) -> float:
     """Acceleration now [m/s^2] so a vehicle at ``v`` [m/s] reaches a point
     ``distance`` [m] ahead no earlier than ``t_arrive`` [s from now].
 
@@ -149,17 +165,17 @@ def accel_to_arrive(v: float, distance: float, t_arrive: float, v_max: float, a_
     - accelerate gently, then cruise at ``v_max``, passing the point at ``t_arrive``;
     - constant acceleration arriving at ``t_arrive`` below ``v_max``;
     - brake at ``b_comf`` [m/s^2, > 0] to a lower cruise speed that arrives at ``t_arrive``;
-    - stop exactly at the point (needs more than ``b_comf``: the caller bounds it by the
-      vehicle's emergency deceleration), then creep in at ``t_arrive``;
-
-    at the point before ``t_arrive`` it brakes to a standstill and holds.
+    - where those would arrive slower than ``v_creep`` [m/s]: stop at the point (harder
+      than ``b_comf`` when it is close: the caller bounds it by the vehicle's emergency
+      deceleration) and stand; it sets off again once a start from rest arrives in time.
 
     With ``dt`` [s] (the step the command holds for) a target speed is approached
     without overshoot in that step.
     """
-    return _arrival(v, distance, t_arrive, v_max, a_max, b_comf, dt)[0]
+    return _arrival(v, distance, t_arrive, v_max, a_max, b_comf, dt, v_creep)[0]
 
 
-def arrival_speed(v: float, distance: float, t_arrive: float, v_max: float, a_max: float, b_comf: float) -> float:
+def arrival_speed(v: float, distance: float, t_arrive: float, v_max: float, a_max: float, b_comf: float,
+                  v_creep: float = 1.0) -> float:
     """Speed [m/s] at the point under the profile of :func:`accel_to_arrive` (same arguments)."""
-    return _arrival(v, distance, t_arrive, v_max, a_max, b_comf, None)[1]
+    return _arrival(v, distance, t_arrive, v_max, a_max, b_comf, None, v_creep)[1]

@@ -10,6 +10,11 @@ builds them: rectangles (any parallelogram works, since only two edge
 directions per footprint are used as separating axes); velocities are (k, 2)
 vectors [m/s]. Motion is extrapolated at constant velocity, translation only
 (headings do not turn).
+
+Inside, coordinates are held component-first, ``x`` and ``y`` as (corner, k)
+arrays with the pairs along the last axis: the reductions over the 4 corners
+or 4 axes then run across contiguous rows, which numpy does many times faster
+than reducing a short trailing axis.
 """
 
 from __future__ import annotations
@@ -17,32 +22,35 @@ from __future__ import annotations
 import numpy as np
 
 _EPS = 1e-12
+_NEXT = [1, 2, 3, 0]  # corner i's edge runs to corner _NEXT[i]
 
 
-def _edge_normals(fp: np.ndarray) -> np.ndarray:
-    """(k, 2, 2) unit normals of the first two edges of each quadrilateral (the box's two axes)."""
-    edges = fp[:, 1:3] - fp[:, 0:2]  # (k, 2, 2): edges 0->1 and 1->2
-    normals = np.stack([-edges[..., 1], edges[..., 0]], axis=-1)
-    norm = np.linalg.norm(normals, axis=-1, keepdims=True)
-    return normals / np.maximum(norm, _EPS)
+def _components(fp_a: np.ndarray, fp_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """x and y of the corners of k pairs of (k, 4, 2) footprints, each (4, 2k): a's in columns
+    :k, b's in k: (both handled in one pass)."""
+    xy = np.ascontiguousarray(np.concatenate([_as_fp(fp_a), _as_fp(fp_b)]).transpose(2, 1, 0))  # (2, 4, 2k)
+    return xy[0], xy[1]
 
 
-def _projections(fp_a: np.ndarray, fp_b: np.ndarray) -> tuple[np.ndarray, ...]:
+def _box_axes(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit normals (x, y components, each (2, k)) of edges 0->1 and 1->2 (the box's two axes)."""
+    nx, ny = -(y[1:3] - y[0:2]), x[1:3] - x[0:2]
+    norm = np.maximum(np.sqrt(nx * nx + ny * ny), _EPS)
+    return nx / norm, ny / norm
+
+
+def _projections(x: np.ndarray, y: np.ndarray, k: int) -> tuple[np.ndarray, ...]:
     """Both footprints of each pair projected on the pair's four candidate separating axes.
 
-    ``fp_a`` and ``fp_b`` are (k, 4, 2), pair i being (fp_a[i], fp_b[i]). Returns
-    (axes, lo_a, hi_a, lo_b, hi_b): axes (k, 4, 2); the rest (k, 4). Axes 0-1
-    are a's box axes, 2-3 are b's.
+    ``x``, ``y`` are the (4, 2k) corners of :func:`_components`. Returns (ax,
+    ay, lo, hi): the axes, (4, k), 0-1 a's box axes and 2-3 b's; and each
+    footprint's extent on its pair's axes, (4, 2k), a's in columns :k, b's in k:.
     """
-    axes = np.concatenate([_edge_normals(fp_a), _edge_normals(fp_b)], axis=1)  # (k, 4, 2)
-    on_a = _dot(fp_a[:, None], axes[:, :, None])  # (k, 4 axes, 4 corners)
-    on_b = _dot(fp_b[:, None], axes[:, :, None])
-    return axes, on_a.min(-1), on_a.max(-1), on_b.min(-1), on_b.max(-1)
-
-
-def _dot(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Dot product over the last (x, y) axis, broadcasting the rest."""
-    return u[..., 0] * v[..., 0] + u[..., 1] * v[..., 1]
+    bx, by = _box_axes(x, y)  # (2, 2k)
+    ax, ay = np.concatenate([bx[:, :k], bx[:, k:]]), np.concatenate([by[:, :k], by[:, k:]])  # (4, k)
+    ax2, ay2 = np.concatenate([ax, ax], axis=1), np.concatenate([ay, ay], axis=1)  # (4, 2k)
+    on = x[None] * ax2[:, None] + y[None] * ay2[:, None]  # (4 axes, 4 corners, 2k)
+    return ax, ay, on.min(axis=1), on.max(axis=1)
 
 
 def _all_pairs(n: int, m: int) -> tuple[np.ndarray, np.ndarray]:
@@ -59,8 +67,10 @@ def pairwise_overlap(fp_a: np.ndarray, fp_b: np.ndarray) -> np.ndarray:
 
 def pair_overlap(fp_a: np.ndarray, fp_b: np.ndarray) -> np.ndarray:
     """(k,) bool, footprint fp_a[i] overlaps or touches fp_b[i] (k pairs, (k, 4, 2) each)."""
-    _, lo_a, hi_a, lo_b, hi_b = _projections(_as_fp(fp_a), _as_fp(fp_b))
-    return np.all((lo_b <= hi_a) & (hi_b >= lo_a), axis=-1)
+    x, y = _components(fp_a, fp_b)
+    k = x.shape[1] // 2
+    _, _, lo, hi = _projections(x, y, k)
+    return ((lo[:, k:] <= hi[:, :k]) & (hi[:, k:] >= lo[:, :k])).all(axis=0)
 
 
 def pairwise_ttc(
@@ -94,8 +104,7 @@ def pairwise_ttc_and_gap(
     gap is None when ``with_gap`` is false.
     """
     fp_a, fp_b = _as_fp(fp_a), _as_fp(fp_b)
-    vel_a = np.asarray(vel_a, dtype=float).reshape(-1, 2)
-    vel_b = np.asarray(vel_b, dtype=float).reshape(-1, 2)
+    vel_a, vel_b = _as_vec(vel_a), _as_vec(vel_b)
     n, m = len(fp_a), len(fp_b)
     i, j = _all_pairs(n, m)
     ttc, gap = pair_ttc_and_gap(fp_a[i], vel_a[i], fp_b[j], vel_b[j], horizon_s, with_gap)
@@ -115,12 +124,13 @@ def pair_ttc_and_gap(
     Returns (ttc, gap), each (k,); gap is None when ``with_gap`` is false. A
     caller that needs only some pairs (those within range) evaluates just those.
     """
-    fp_a, fp_b = _as_fp(fp_a), _as_fp(fp_b)
-    vel_a = np.asarray(vel_a, dtype=float).reshape(-1, 2)
-    vel_b = np.asarray(vel_b, dtype=float).reshape(-1, 2)
-    axes, lo_a, hi_a, lo_b, hi_b = _projections(fp_a, fp_b)
-    rel_v = vel_b - vel_a  # (k, 2): b's motion as seen from a
-    s = _dot(axes, rel_v[:, None])  # (k, 4) projected closing rate
+    x, y = _components(fp_a, fp_b)
+    k = x.shape[1] // 2
+    vel_a, vel_b = _as_vec(vel_a), _as_vec(vel_b)
+    ax, ay, lo, hi = _projections(x, y, k)
+    lo_a, hi_a, lo_b, hi_b = lo[:, :k], hi[:, :k], lo[:, k:], hi[:, k:]
+    # b's motion as seen from a, projected on each axis: (4, k) closing rates
+    s = ax * (vel_b[:, 0] - vel_a[:, 0]) + ay * (vel_b[:, 1] - vel_a[:, 1])
     moving = np.abs(s) > _EPS
     with np.errstate(divide="ignore", invalid="ignore"):
         # b's interval [lo_b + s t, hi_b + s t] meets [lo_a, hi_a] for t between these two roots
@@ -129,14 +139,14 @@ def pair_ttc_and_gap(
     overlap_axis = (lo_b <= hi_a) & (hi_b >= lo_a)
     enter = np.where(moving, np.minimum(t1, t2), np.where(overlap_axis, -np.inf, np.inf))
     leave = np.where(moving, np.maximum(t1, t2), np.where(overlap_axis, np.inf, -np.inf))
-    t_enter = enter.max(axis=-1)  # (k,)
-    t_leave = leave.min(axis=-1)
+    t_enter = enter.max(axis=0)  # (k,)
+    t_leave = leave.min(axis=0)
     hit = (t_enter <= t_leave) & (t_leave >= 0.0)
     ttc = np.where(hit, np.maximum(t_enter, 0.0), np.inf)
     ttc = np.where(ttc <= horizon_s, ttc, np.inf)
     if not with_gap:
         return ttc, None
-    return ttc, np.where(overlap_axis.all(axis=-1), 0.0, _disjoint_gap(fp_a, fp_b))
+    return ttc, np.where(overlap_axis.all(axis=0), 0.0, _disjoint_gap(x, y))
 
 
 def contact_interval(fp: np.ndarray, vel: np.ndarray, polygon_xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -147,18 +157,40 @@ def contact_interval(fp: np.ndarray, vel: np.ndarray, polygon_xy: np.ndarray) ->
     now (negative in the past); t_enter > t_leave where they never overlap,
     and +-inf along a direction the footprint does not move in.
     """
-    fp = _as_fp(fp)
-    vel = np.asarray(vel, dtype=float).reshape(-1, 2)
+    poly = np.asarray(polygon_xy, dtype=float).reshape(-1, 2)
+    axes = polygon_axes(poly)
+    n = len(_as_fp(fp))
+    return contact_intervals(fp, vel, np.broadcast_to(poly, (n, *poly.shape)), np.broadcast_to(axes, (n, *axes.shape)))
+
+
+def polygon_axes(polygon_xy: np.ndarray) -> np.ndarray:
+    """(k', 2) normals (not normalised) of a polygon's edges, (k, 2) vertices in order; zero-length edges left out."""
     poly = np.asarray(polygon_xy, dtype=float).reshape(-1, 2)
     edges = np.roll(poly, -1, axis=0) - poly
     p_axes = np.stack([-edges[:, 1], edges[:, 0]], axis=-1)
-    p_axes = p_axes[np.linalg.norm(p_axes, axis=-1) > _EPS]  # (k', 2)
-    axes = np.concatenate([_edge_normals(fp), np.broadcast_to(p_axes, (len(fp),) + p_axes.shape)], axis=1)
-    on_fp = np.einsum("ncd,nkd->nkc", fp, axes)  # (n, K, 4)
-    on_poly = np.einsum("cd,nkd->nkc", poly, axes)  # (n, K, k)
-    lo_f, hi_f = on_fp.min(-1), on_fp.max(-1)
-    lo_p, hi_p = on_poly.min(-1), on_poly.max(-1)
-    s = np.einsum("nkd,nd->nk", axes, vel)
+    return p_axes[np.linalg.norm(p_axes, axis=-1) > _EPS]
+
+
+def contact_intervals(
+    fp: np.ndarray, vel: np.ndarray, polygons: np.ndarray, axes: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`contact_interval` with a convex polygon per footprint, all at once.
+
+    ``polygons`` (n, k, 2) are the vertices of footprint i's polygon and
+    ``axes`` (n, k', 2) their :func:`polygon_axes`; polygons with fewer
+    vertices or axes are padded by repeating one (a repeat changes nothing).
+    """
+    xy = np.ascontiguousarray(_as_fp(fp).transpose(2, 1, 0))  # (2, 4, n)
+    x, y = xy[0], xy[1]
+    vel = _as_vec(vel)
+    bx, by = _box_axes(x, y)  # (2, n)
+    ax = np.concatenate([bx, axes[:, :, 0].T])  # (K, n)
+    ay = np.concatenate([by, axes[:, :, 1].T])
+    on_fp = x[None] * ax[:, None] + y[None] * ay[:, None]  # (K, 4, n)
+    on_poly = polygons[:, :, 0].T[None] * ax[:, None] + polygons[:, :, 1].T[None] * ay[:, None]  # (K, k, n)
+    lo_f, hi_f = on_fp.min(axis=1), on_fp.max(axis=1)
+    lo_p, hi_p = on_poly.min(axis=1), on_poly.max(axis=1)
+    s = ax * vel[:, 0] + ay * vel[:, 1]
     moving = np.abs(s) > _EPS
     with np.errstate(divide="ignore", invalid="ignore"):
         t1 = (lo_p - hi_f) / s
@@ -166,19 +198,18 @@ def contact_interval(fp: np.ndarray, vel: np.ndarray, polygon_xy: np.ndarray) ->
     overlap_now = (lo_f <= hi_p) & (hi_f >= lo_p)
     enter = np.where(moving, np.minimum(t1, t2), np.where(overlap_now, -np.inf, np.inf))
     leave = np.where(moving, np.maximum(t1, t2), np.where(overlap_now, np.inf, -np.inf))
-    return enter.max(axis=-1), leave.min(axis=-1)
+    return enter.max(axis=0), leave.min(axis=0)
 
 
-def _corner_edge_distance(fp_a: np.ndarray, fp_b: np.ndarray) -> np.ndarray:
-    """(k,) smallest distance from a corner of fp_a[i] to an edge of fp_b[i] [m]."""
-    px, py = fp_a[:, :, None, 0], fp_a[:, :, None, 1]  # (k, 4, 1)
-    sx, sy = fp_b[:, None, :, 0], fp_b[:, None, :, 1]  # (k, 1, 4) edge starts
-    nxt = np.roll(fp_b, -1, axis=1)
-    dx, dy = nxt[:, None, :, 0] - sx, nxt[:, None, :, 1] - sy  # edge vectors
+def _corner_edge_distance(xa: np.ndarray, ya: np.ndarray, xb: np.ndarray, yb: np.ndarray) -> np.ndarray:
+    """(k,) smallest distance from a corner of footprint a to an edge of footprint b [m]; corners (4, k)."""
+    px, py = xa[:, None], ya[:, None]  # (4 corners, 1, k)
+    sx, sy = xb[None], yb[None]  # (1, 4 edges, k) edge starts
+    dx, dy = xb[_NEXT][None] - sx, yb[_NEXT][None] - sy  # edge vectors
     wx, wy = px - sx, py - sy
     t = np.clip((wx * dx + wy * dy) / np.maximum(dx * dx + dy * dy, _EPS), 0.0, 1.0)
-    ex, ey = wx - t * dx, wy - t * dy  # (k, 4, 4)
-    return np.sqrt((ex * ex + ey * ey).min(axis=(1, 2)))
+    ex, ey = wx - t * dx, wy - t * dy  # (4, 4, k)
+    return np.sqrt((ex * ex + ey * ey).min(axis=(0, 1)))
 
 
 def pairwise_gap(fp_a: np.ndarray, fp_b: np.ndarray) -> np.ndarray:
@@ -195,13 +226,18 @@ def pairwise_gap(fp_a: np.ndarray, fp_b: np.ndarray) -> np.ndarray:
 
 def pair_gap(fp_a: np.ndarray, fp_b: np.ndarray) -> np.ndarray:
     """(k,) distance between footprints fp_a[i] and fp_b[i] [m]; 0 where they overlap or touch."""
-    fp_a, fp_b = _as_fp(fp_a), _as_fp(fp_b)
-    return np.where(pair_overlap(fp_a, fp_b), 0.0, _disjoint_gap(fp_a, fp_b))
+    return np.where(pair_overlap(fp_a, fp_b), 0.0, _disjoint_gap(*_components(fp_a, fp_b)))
 
 
-def _disjoint_gap(fp_a: np.ndarray, fp_b: np.ndarray) -> np.ndarray:
-    """(k,) gap between paired footprints assumed disjoint (corner-to-edge, both ways)."""
-    return np.minimum(_corner_edge_distance(fp_a, fp_b), _corner_edge_distance(fp_b, fp_a))
+def _disjoint_gap(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """(k,) gap between paired footprints assumed disjoint (corner-to-edge, both ways, in one pass).
+
+    ``x``, ``y`` are the (4, 2k) corners of :func:`_components`.
+    """
+    k = x.shape[1] // 2
+    xs, ys = np.concatenate([x[:, k:], x[:, :k]], axis=1), np.concatenate([y[:, k:], y[:, :k]], axis=1)  # b | a
+    d = _corner_edge_distance(x, y, xs, ys)  # (2k,): a's corners to b's edges, then b's to a's
+    return np.minimum(d[:k], d[k:])
 
 
 def closing_speed(xy_a: np.ndarray, vel_a: np.ndarray, xy_b: np.ndarray, vel_b: np.ndarray) -> np.ndarray:
@@ -211,21 +247,18 @@ def closing_speed(xy_a: np.ndarray, vel_a: np.ndarray, xy_b: np.ndarray, vel_b: 
     same-lane car-following pair it equals v_follower - v_leader. NaN where
     the two centres coincide (the direction is undefined).
     """
-    xy_a = np.asarray(xy_a, dtype=float).reshape(-1, 2)
-    xy_b = np.asarray(xy_b, dtype=float).reshape(-1, 2)
-    vel_a = np.asarray(vel_a, dtype=float).reshape(-1, 2)
-    vel_b = np.asarray(vel_b, dtype=float).reshape(-1, 2)
+    xy_a, xy_b, vel_a, vel_b = _as_vec(xy_a), _as_vec(xy_b), _as_vec(vel_a), _as_vec(vel_b)
     i, j = _all_pairs(len(xy_a), len(xy_b))
     return pair_closing_speed(xy_a[i], vel_a[i], xy_b[j], vel_b[j]).reshape(len(xy_a), len(xy_b))
 
 
 def pair_closing_speed(xy_a: np.ndarray, vel_a: np.ndarray, xy_b: np.ndarray, vel_b: np.ndarray) -> np.ndarray:
     """(k,) :func:`closing_speed` of k given pairs, (xy_a[i], vel_a[i]) and (xy_b[i], vel_b[i])."""
-    dp = np.asarray(xy_b, dtype=float).reshape(-1, 2) - np.asarray(xy_a, dtype=float).reshape(-1, 2)  # (k, 2)
-    dv = np.asarray(vel_b, dtype=float).reshape(-1, 2) - np.asarray(vel_a, dtype=float).reshape(-1, 2)
-    dist = np.linalg.norm(dp, axis=-1)
+    dp = (_as_vec(xy_b) - _as_vec(xy_a)).T  # (2, k)
+    dv = (_as_vec(vel_b) - _as_vec(vel_a)).T
+    dist = np.sqrt(dp[0] * dp[0] + dp[1] * dp[1])
     with np.errstate(divide="ignore", invalid="ignore"):
-        out = -_dot(dp, dv) / dist
+        out = -(dp[0] * dv[0] + dp[1] * dv[1]) / dist
     return np.where(dist > _EPS, out, np.nan)
 
 
@@ -246,3 +279,7 @@ def drac(closing: np.ndarray, gap: np.ndarray) -> np.ndarray:
 
 def _as_fp(fp: np.ndarray) -> np.ndarray:
     return np.asarray(fp, dtype=float).reshape(-1, 4, 2)
+
+
+def _as_vec(v: np.ndarray) -> np.ndarray:
+    return np.asarray(v, dtype=float).reshape(-1, 2)

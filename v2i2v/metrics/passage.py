@@ -54,7 +54,9 @@ from typing import Sequence
 import numpy as np
 import shapely
 
-from v2i2v.metrics.geometry import contact_interval, drac, pair_closing_speed, pair_ttc_and_gap, pairwise_gap
+from v2i2v.metrics.geometry import (
+    contact_intervals, drac, pair_closing_speed, pair_gap, pair_ttc_and_gap, pairwise_gap, polygon_axes,
+)
 from v2i2v.sim.simulation import Collision
 from v2i2v.world import Kind, RoadUsers, footprints
 
@@ -139,6 +141,7 @@ class _Passage:
     conflict_foes: set[str] = field(default_factory=set)
     collision_foes: set[str] = field(default_factory=set)
     min_ttc_s: float = math.inf
+    critical_foe: str | None = None  # the foe of min_ttc_s (the collided one after a collision)
     min_pet_s: float = math.nan
     drac_sum: float = 0.0
     drac_steps: int = 0
@@ -175,8 +178,11 @@ class PassageTracker:
         if len(self._areas) and shapely.is_empty(self._areas).any():
             raise ValueError("conflict_areas holds an empty geometry")
         shapely.prepare(self._areas)
-        # convex hull vertices of each area, to place entries and exits inside their step
-        self._hulls = [shapely.get_coordinates(shapely.convex_hull(g)) for g in self._areas]
+        # convex hull vertices and edge normals of each area, to place entries and exits inside their
+        # step, padded to common counts (by repeats) so that all of a step's are placed at once
+        hulls = [shapely.get_coordinates(shapely.convex_hull(g)) for g in self._areas]
+        self._hull_xy = _padded(hulls)  # (areas, k, 2)
+        self._hull_axes = _padded([polygon_axes(h) for h in hulls])  # (areas, k', 2)
         self._passages: dict[str, _Passage] = {}
         # per area: users inside now (id -> lane they entered from) and recent exits (id, time, lane)
         self._inside: list[dict[str, str]] = [{} for _ in self._areas]
@@ -190,6 +196,11 @@ class PassageTracker:
     def open_ids(self) -> tuple[str, ...]:
         """CAVs with an open passage."""
         return tuple(self._passages)
+
+    def critical_foe(self, vid: str) -> str | None:
+        """The open passage's most critical foe so far: the one of its smallest TTC, or the one it
+        collided with; None while it has met no foe on a collision course."""
+        return self._passage(vid).critical_foe
 
     def start(self, vid: str, time_s: float) -> None:
         """Open the passage of CAV ``vid``, departed at ``time_s``."""
@@ -261,30 +272,38 @@ class PassageTracker:
         e, n = len(rows), len(users)
         vel = users.velocity  # (n, 2)
         xy = users.xy
-        centre_dist = np.linalg.norm(xy[None] - xy[rows][:, None], axis=-1)  # (e, n)
-        foe = centre_dist <= cfg.range_m
+        dx, dy = xy[None, :, 0] - xy[rows, None, 0], xy[None, :, 1] - xy[rows, None, 1]  # (e, n)
+        foe = np.sqrt(dx * dx + dy * dy) <= cfg.range_m
         foe[np.arange(e), rows] = False
         # only the pairs within range are evaluated; the others keep TTC inf, gap and closing NaN
         pk, pj = np.nonzero(foe)  # (p,) each
         pi = rows[pk]
-        pair_ttc, pair_gap_m = pair_ttc_and_gap(fp[pi], vel[pi], fp[pj], vel[pj], cfg.ttc_horizon_s)
-        pair_closing = pair_closing_speed(xy[pi], vel[pi], xy[pj], vel[pj])
-        closing_pair = pair_closing > 0
-        if cfg.drac_collision_course:
-            closing_pair &= np.isfinite(pair_ttc)
-        pair_drac = np.where(closing_pair, drac(pair_closing, pair_gap_m), np.nan)
         row_ttc = np.full(e, np.inf)
-        np.minimum.at(row_ttc, pk, pair_ttc)
         step_drac = np.full(e, -np.inf)  # most demanding closing foe
-        np.maximum.at(step_drac, pk, np.where(np.isfinite(pair_drac), pair_drac, -np.inf))
-        in_zone = np.linalg.norm(xy[rows] - self.zone_xy, axis=1) <= self.zone_radius_m
+        pair_ttc = np.full(len(pk), np.inf)
+        if len(pk):
+            pair_ttc = pair_ttc_and_gap(fp[pi], vel[pi], fp[pj], vel[pj], cfg.ttc_horizon_s, with_gap=False)[0]
+            pair_closing = pair_closing_speed(xy[pi], vel[pi], xy[pj], vel[pj])
+            closing_pair = pair_closing > 0
+            if cfg.drac_collision_course:
+                closing_pair &= np.isfinite(pair_ttc)
+            # the gap only for the DRAC of the closing pairs (usually few or none) and conflict events
+            with_gap = closing_pair.nonzero()[0]
+            pair_gap_m = np.full(len(pk), np.nan)
+            if len(with_gap):
+                pair_gap_m[with_gap] = pair_gap(fp[pi[with_gap]], fp[pj[with_gap]])
+                pair_drac = np.where(closing_pair, drac(pair_closing, pair_gap_m), np.nan)
+                np.maximum.at(step_drac, pk, np.where(np.isfinite(pair_drac), pair_drac, -np.inf))
+            np.minimum.at(row_ttc, pk, pair_ttc)
+        zx, zy = xy[rows, 0] - self.zone_xy[0], xy[rows, 1] - self.zone_xy[1]
+        in_zone = np.sqrt(zx * zx + zy * zy) <= self.zone_radius_m
         stopped = users.speed[rows] < cfg.stop_speed_mps
-        peds = np.flatnonzero(users.kind == Kind.PEDESTRIAN)
+        peds = (users.kind == Kind.PEDESTRIAN).nonzero()[0]
         dt = self.step_length_s
-        for (vid, row), zone_k, stopped_k, ttc_k, drac_k in zip(
-                ego, in_zone.tolist(), stopped.tolist(), row_ttc.tolist(), step_drac.tolist()):
+        for (vid, row), (x_k, y_k), zone_k, stopped_k, ttc_k, drac_k in zip(
+                ego, xy[rows].tolist(), in_zone.tolist(), stopped.tolist(), row_ttc.tolist(), step_drac.tolist()):
             p = self._passages[vid]
-            p.xy = (float(xy[row, 0]), float(xy[row, 1]))
+            p.xy = (x_k, y_k)
             if zone_k:
                 p.zone_time_s += dt
             if stopped_k:
@@ -292,18 +311,22 @@ class PassageTracker:
                     p.ped_stop_distance_m = self._ped_ahead_distance(users, row, peds)
                 p.stop_time_s += dt
             p.stopped = stopped_k
+            if ttc_k < p.min_ttc_s:  # a new most critical foe (rare: look it up only then)
+                mine = pi == row
+                p.critical_foe = users.ids[int(pj[mine][np.argmin(pair_ttc[mine])])]
             p.min_ttc_s = min(p.min_ttc_s, ttc_k)
             if drac_k > -math.inf:
                 p.drac_sum += drac_k
                 p.drac_steps += 1
                 p.drac_max = drac_k if math.isnan(p.drac_max) else max(p.drac_max, drac_k)
-        for q in np.flatnonzero(pair_ttc < cfg.ttc_conflict_s):
+        for q in (pair_ttc < cfg.ttc_conflict_s).nonzero()[0].tolist():
             vid = ego[pk[q]][0]
             p, other = self._passages[vid], users.ids[pj[q]]
             if other not in p.conflict_foes:
                 p.conflict_foes.add(other)
+                gap_m = pair_gap_m[q] if closing_pair[q] else pair_gap(fp[pi[q]], fp[pj[q]])[0]
                 events.append(MetricEvent(t, "conflict", vid, other, p.xy[0], p.xy[1],
-                                          float(pair_ttc[q]), float(pair_gap_m[q]), float(pair_closing[q])))
+                                          float(pair_ttc[q]), float(gap_m), float(pair_closing[q])))
 
     def _ped_ahead_distance(self, users: RoadUsers, row: int, peds: np.ndarray) -> float:
         """Front bumper of ``row`` to the nearest pedestrian ahead of it [m]; NaN if none is."""
@@ -331,6 +354,7 @@ class PassageTracker:
                 row = index[vid]
                 p.xy = (float(users.xy[row, 0]), float(users.xy[row, 1]))
             p.min_ttc_s = 0.0
+            p.critical_foe = other
             if other not in p.conflict_foes:
                 p.conflict_foes.add(other)
                 events.append(MetricEvent(t, "conflict", vid, other, p.xy[0], p.xy[1], 0.0, math.nan, math.nan))
@@ -349,37 +373,47 @@ class PassageTracker:
             kept = cols >= 0
             before[:, cols[kept]] = self._last_inside[:, kept]
             vanished = self._last_inside[:, ~kept].any(axis=1)
-        changed = np.flatnonzero((inside_now != before).any(axis=1) | vanished)
+        changed = ((inside_now != before).any(axis=1) | vanished).nonzero()[0]
         self._last_ids, self._last_inside = users.ids, inside_now
         lanes = users.lane if users.lane else ("",) * len(users)
-        vel = None
+        todo = []  # (area, exits, users that left it, users that entered it) with a contact to place
         for a in changed.tolist():
             inside = self._inside[a]
-            now = {users.ids[j]: j for j in np.flatnonzero(inside_now[a]).tolist()}
+            now = {users.ids[j]: j for j in inside_now[a].nonzero()[0].tolist()}
             entered = [(uid, j) for uid, j in now.items() if uid not in inside]
             left = [uid for uid in inside if uid not in now]
             # exits older than the window are dropped here, when the area next changes: they
             # could only be paired with an entry, and entries happen only in a changed area
-            exits = [e for e in self._exits[a] if t - e[1] <= window]
+            exits = self._exits[a] = [e for e in self._exits[a] if t - e[1] <= window]
             # a user that vanished inside the area never left it: drop it without an exit
             moved = [(uid, index[uid]) for uid in left if uid in index]
             for uid in left:
                 if uid not in index:
                     del inside[uid]
             if moved or entered:
-                vel = users.velocity if vel is None else vel
-                rows = np.array([j for _, j in moved + entered])
-                t_in, t_out = contact_interval(fp[rows], vel[rows], self._hulls[a])
-                for k, (uid, _) in enumerate(moved):
-                    exits.append((uid, t + _within_step(t_out[k], dt), inside.pop(uid)))
-                for k, (uid, j) in enumerate(entered, start=len(moved)):
-                    t_enter = t + _within_step(t_in[k], dt)
-                    lane = inside[uid] = lanes[j]
-                    for other, t_exit, other_lane in exits:
-                        if other == uid or (lane and lane == other_lane) or t_enter - t_exit > window:
-                            continue
-                        self._record_pet(uid, other, max(t_enter - t_exit, 0.0))
-            self._exits[a] = exits
+                todo.append((a, exits, moved, entered))
+        if not todo:
+            return
+        # every contact of the step placed at once: (row, area) for each exit, then each entry, area by area
+        rows = np.array([j for _, _, moved, entered in todo for _, j in moved + entered])
+        areas = np.array([a for a, _, moved, entered in todo for _ in range(len(moved) + len(entered))])
+        vel = users.velocity[rows]
+        t_in, t_out = contact_intervals(fp[rows], vel, self._hull_xy[areas], self._hull_axes[areas])
+        t_in, t_out = t_in.tolist(), t_out.tolist()
+        k = 0
+        for a, exits, moved, entered in todo:
+            inside = self._inside[a]
+            for uid, _ in moved:
+                exits.append((uid, t + _within_step(t_out[k], dt), inside.pop(uid)))
+                k += 1
+            for uid, j in entered:
+                t_enter = t + _within_step(t_in[k], dt)
+                k += 1
+                lane = inside[uid] = lanes[j]
+                for other, t_exit, other_lane in exits:
+                    if other == uid or (lane and lane == other_lane) or t_enter - t_exit > window:
+                        continue
+                    self._record_pet(uid, other, max(t_enter - t_exit, 0.0))
 
     def _inside_areas(self, fp: np.ndarray) -> np.ndarray:
         """(areas, n) bool, footprint j intersects conflict area a (touching counts), as shapely decides.
@@ -393,9 +427,7 @@ class PassageTracker:
         inside = np.zeros_like(near)
         a, j = np.nonzero(near)
         if len(a):
-            users, col = np.unique(j, return_inverse=True)
-            polys = shapely.polygons(fp[users])
-            inside[a, j] = shapely.intersects(self._areas[a], polys[col])
+            inside[a, j] = shapely.intersects(self._areas[a], shapely.polygons(fp[j]))
         return inside
 
     def _record_pet(self, a: str, b: str, pet_s: float) -> None:
@@ -407,7 +439,16 @@ class PassageTracker:
 
 def _within_step(dt_event: float, step_s: float) -> float:
     """An event time relative to the snapshot, extrapolated back, kept inside the step it happened in."""
-    return float(np.clip(dt_event, -step_s, 0.0)) if np.isfinite(dt_event) else 0.0
+    return min(max(dt_event, -step_s), 0.0) if math.isfinite(dt_event) else 0.0
+
+
+def _padded(arrays: Sequence[np.ndarray]) -> np.ndarray:
+    """(len, k, 2): (k_i, 2) point arrays padded to the longest by repeating their last point."""
+    k = max([1, *(len(a) for a in arrays)])
+    out = np.zeros((len(arrays), k, 2))
+    for i, a in enumerate(arrays):
+        out[i, :len(a)], out[i, len(a):] = a, (a[-1] if len(a) else 0.0)
+    return out
 
 
 def cumulative_conflict_rate(conflicts_per_passage: Sequence[int] | np.ndarray) -> np.ndarray:

@@ -35,18 +35,22 @@ def detect(
     deviations zero no ``rng`` is needed and the values are exact. A noisy speed is
     clipped at 0 (speed is along the heading) and a noisy heading wrapped to [-pi, pi).
     """
-    seen = users.subset(np.asarray(visible, dtype=bool))
+    seen = users.subset(np.asarray(visible, dtype=bool).nonzero()[0])
     return _add_noise(seen, np.ones(len(seen), dtype=bool), cfg, rng)
 
 
 def cav_report(
     users: RoadUsers, cav_id: str, visible: np.ndarray, cfg: SensorConfig, rng: np.random.Generator | None = None,
+    row: int | None = None,
 ) -> Detections:
-    """What a CAV sends over the V2I uplink: its detections plus its own exact state, in ``users`` order."""
+    """What a CAV sends over the V2I uplink: its detections plus its own exact state, in ``users`` order.
+
+    ``row`` is the CAV's row in ``users``, if the caller knows it (looked up by id otherwise).
+    """
     rows = np.asarray(visible, dtype=bool).copy()
-    own = users.index()[cav_id]
+    own = users.index()[cav_id] if row is None else row
     rows[own] = True
-    picked = np.flatnonzero(rows)
+    picked = rows.nonzero()[0]
     return _add_noise(users.subset(picked), picked != own, cfg, rng)
 
 

@@ -28,35 +28,38 @@ def fuse_with_times(rsu_detections: RoadUsers, reports: Sequence[RoadUsers]) -> 
     offset = 0
     for src in sources:
         t = float(src.time_s)
-        for i, vid in enumerate(src.ids):
+        for i, vid in enumerate(src.ids, offset):
             held = best.get(vid)
             if held is None or t > held[0] + TIME_TOLERANCE_S:
-                best[vid] = (t, offset + i)
+                best[vid] = (t, i)
         offset += len(src)
     order = sorted(best)
     rows = np.array([best[v][1] for v in order], dtype=int)
     times = np.array([best[v][0] for v in order], dtype=float)
     fused_time = float(times.max()) if len(times) else max(float(s.time_s) for s in sources)
-    return _concat(sources, fused_time).subset(rows), times
+    return _concat(sources, fused_time, rows), times
 
 
-def _concat(parts: Sequence[RoadUsers], time_s: float) -> RoadUsers:
-    """All rows of ``parts`` in one snapshot stamped ``time_s``; missing lane labels become "" / nan."""
+def _concat(parts: Sequence[RoadUsers], time_s: float, rows: np.ndarray | None = None) -> RoadUsers:
+    """The rows ``rows`` (default all) of ``parts`` put end to end, in one snapshot stamped ``time_s``;
+    missing lane labels become "" / nan."""
+    pick = (lambda seq: tuple(seq)) if rows is None else (lambda seq: tuple(seq[i] for i in rows))  # noqa: E731
+    take = (lambda a: a) if rows is None else (lambda a: a[rows])  # noqa: E731
     with_lanes = any(len(p.lane) for p in parts if len(p))
     lanes: tuple[str, ...] = ()
     lane_pos = np.zeros(0)
     if with_lanes:
-        lanes = tuple(lane for p in parts for lane in (p.lane if len(p.lane) else ("",) * len(p)))
-        lane_pos = np.concatenate(
+        lanes = pick([lane for p in parts for lane in (p.lane if len(p.lane) else ("",) * len(p))])
+        lane_pos = take(np.concatenate(
             [p.lane_pos if len(p.lane_pos) == len(p) else np.full(len(p), np.nan) for p in parts]
-        )
-    cat = lambda name: np.concatenate([getattr(p, name) for p in parts])  # noqa: E731
+        ))
+    cat = lambda name: take(np.concatenate([getattr(p, name) for p in parts]))  # noqa: E731
     return RoadUsers(
         time_s=time_s,
-        ids=tuple(v for p in parts for v in p.ids),
+        ids=pick([v for p in parts for v in p.ids]),
         kind=cat("kind").astype(int),
         is_cav=cat("is_cav").astype(bool),
-        xy=np.concatenate([p.xy.reshape(-1, 2) for p in parts]),
+        xy=take(np.concatenate([p.xy.reshape(-1, 2) for p in parts])),
         heading=cat("heading"),
         speed=cat("speed"),
         accel=cat("accel"),

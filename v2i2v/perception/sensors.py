@@ -31,9 +31,9 @@ clear of the hull, or (for a convex obstacle) deep inside it, by more than
 :data:`_SAT_MARGIN_M`. The few pairs it cannot decide (a non-convex building
 whose hull the segment enters, or a segment within the margin of touching)
 go to shapely's exact ``intersects``, so the answer is shapely's for every
-pair. Centre segments are tested first and the other sight points only for
-the pairs whose centre is hidden; the result is the same as testing every
-point.
+pair. A pair whose centre segment meets no obstacle's bounding box is seen
+by its centre; only the other pairs have all their sight points tested; the
+result is the same as testing every point.
 """
 
 from __future__ import annotations
@@ -138,7 +138,7 @@ def effective_latency_s(latency_s: float, step_s: float) -> float:
 def sight_points(users: RoadUsers) -> np.ndarray:
     """(n, 9, 2) points a sensor may see a road user by: centre, 4 corners, 4 edge midpoints."""
     corners = footprints(users.xy, users.heading, users.length, users.width)  # (n, 4, 2)
-    mids = 0.5 * (corners + np.roll(corners, -1, axis=1))  # (n, 4, 2)
+    mids = 0.5 * (corners + corners[:, [1, 2, 3, 0]])  # (n, 4, 2)
     return np.concatenate([np.asarray(users.xy, dtype=float)[:, None, :], corners, mids], axis=1)
 
 
@@ -163,20 +163,20 @@ def mount_pose(users: RoadUsers, rows: Sequence[int], cfg: SensorConfig) -> tupl
 
 @dataclass(frozen=True)
 class _Obstacles:
-    """Sight obstacles: shapely polygons, and their convex hulls as padded arrays for numpy.
+    """Sight obstacles: shapely polygons, and their convex hulls as arrays for numpy.
 
-    Hulls have their vertices in order, padded to a common count by repeating
-    the last vertex, and the unit normals of their edges, padded by repeating
-    the first; repeats change no projection's extent.
+    Hulls are held component-first, (K, o) with the obstacles along the last
+    axis: vertices in order, padded to a common count K by repeating the last
+    one, and the unit normals of their edges, padded by repeating the first;
+    repeats change no projection's extent.
     """
 
     polys: np.ndarray  # (o,) the exact obstacles, prepared
-    verts: np.ndarray  # (o, K, 2) hull vertices [m]
-    axes: np.ndarray  # (o, K, 2) unit edge normals of the hull
-    lo: np.ndarray  # (o, K) hull projected on its own axes: min [m]
-    hi: np.ndarray  # (o, K) and max [m]
-    bounds: np.ndarray  # (o, 4) xmin, ymin, xmax, ymax [m]
-    convex: np.ndarray  # (o,) bool, the obstacle is its hull: overlapping the hull is overlapping it
+    # (8, K, o): hull vertex x, y [m]; edge normal x, y; the hull's extent on its own normals, min and max,
+    # widened by the margin (beyond: apart) and narrowed by it (within: overlapping; +inf for a
+    # non-convex obstacle, where overlapping the hull proves nothing) [m]
+    geom: np.ndarray
+    bounds: np.ndarray  # (4, o) xmin, ymin, xmax, ymax [m]
 
     def __len__(self) -> int:
         return len(self.polys)
@@ -195,43 +195,68 @@ class _Obstacles:
             verts[i, :len(ring)], verts[i, len(ring):] = ring, ring[-1]
             if len(normals):
                 axes[i, :len(normals)], axes[i, len(normals):] = normals, normals[0]
-        on = np.einsum("okd,ojd->ojk", verts, axes)  # (o, axis, vertex)
-        return _Obstacles(polys, verts, axes, on.min(-1), on.max(-1),
-                          np.concatenate([verts.min(axis=1), verts.max(axis=1)], axis=1), np.asarray(convex, bool))
+        return _Obstacles._from_arrays(polys, verts.transpose(2, 1, 0), axes.transpose(2, 1, 0), convex)
 
     @staticmethod
     def boxes(corners: np.ndarray, size: int = 4) -> "_Obstacles":
-        """Rectangles from their (o, 4, 2) corners."""
-        return _Obstacles.of(shapely.polygons(corners), list(corners), np.ones(len(corners), dtype=bool), size)
+        """Rectangles from their (o, 4, 2) corners, hulls padded to ``size`` vertices.
+
+        A degenerate box's zero-length edges give NaN normals, which never
+        decide a pair: those go to shapely.
+        """
+        verts = corners.transpose(2, 1, 0)  # (2, 4, o)
+        edges = verts[:, [1, 2, 3, 0]] - verts
+        normals = np.stack([-edges[1], edges[0]])  # (2, 4, o)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            normals = normals / np.hypot(normals[0], normals[1])
+        pad = size - 4
+        verts = np.concatenate([verts, np.repeat(verts[:, 3:4], pad, axis=1)], axis=1)
+        normals = np.concatenate([normals, np.repeat(normals[:, 0:1], pad, axis=1)], axis=1)
+        return _Obstacles._from_arrays(shapely.polygons(corners), verts, normals, np.ones(len(corners), dtype=bool))
+
+    @staticmethod
+    def _from_arrays(polys: np.ndarray, verts: np.ndarray, axes: np.ndarray, convex) -> "_Obstacles":
+        """From (2, K, o) hull vertices and (2, K, o) unit edge normals."""
+        on = verts[0][None] * axes[0][:, None] + verts[1][None] * axes[1][:, None]  # (axis, vertex, o)
+        lo, hi = on.min(axis=1), on.max(axis=1)  # (K, o)
+        lo_in = np.where(np.asarray(convex, dtype=bool), lo + _SAT_MARGIN_M, np.inf)
+        geom = np.stack([verts[0], verts[1], axes[0], axes[1], lo - _SAT_MARGIN_M, hi + _SAT_MARGIN_M,
+                         lo_in, hi - _SAT_MARGIN_M])
+        bounds = np.concatenate([verts.min(axis=1), verts.max(axis=1)])  # (4, o)
+        return _Obstacles(polys, geom, bounds)
 
     def concat(self, other: "_Obstacles") -> "_Obstacles":
         """Both sets, self's first (the hulls must have the same padded size)."""
-        return _Obstacles(*(np.concatenate([getattr(self, f.name), getattr(other, f.name)])
-                            for f in dataclasses.fields(self)))
+        return _Obstacles(np.concatenate([self.polys, other.polys]), np.concatenate([self.geom, other.geom], axis=2),
+                          np.concatenate([self.bounds, other.bounds], axis=1))
 
     def hit(self, a: np.ndarray, b: np.ndarray, obstacle: np.ndarray) -> np.ndarray:
-        """(k,) bool, segment a[i] -> b[i] ((k, 2) each) intersects (touching counts) obstacle[i]."""
+        """(k,) bool, segment a[i] -> b[i] ((k, 2) each) intersects (touching counts) obstacle[i].
+
+        ``obstacle`` must be sorted (each obstacle's segments together).
+        """
         margin = _SAT_MARGIN_M
-        verts, axes, lo, hi = self.verts[obstacle], self.axes[obstacle], self.lo[obstacle], self.hi[obstacle]
+        count = np.bincount(obstacle, minlength=len(self))
+        vx, vy, ax, ay, lo_out, hi_out, lo_in, hi_in = np.repeat(self.geom, count, axis=2)  # (K, k) each
+        a0, a1, b0, b1 = a[:, 0], a[:, 1], b[:, 0], b[:, 1]
         # on the hull's edge normals
-        on_a = axes[..., 0] * a[:, None, 0] + axes[..., 1] * a[:, None, 1]  # (k, K)
-        on_b = axes[..., 0] * b[:, None, 0] + axes[..., 1] * b[:, None, 1]
+        on_a, on_b = ax * a0 + ay * a1, ax * b0 + ay * b1  # (K, k)
         s_lo, s_hi = np.minimum(on_a, on_b), np.maximum(on_a, on_b)
-        apart = ((s_hi < lo - margin) | (s_lo > hi + margin)).any(axis=1)
-        inside = ((s_hi > lo + margin) & (s_lo < hi - margin)).all(axis=1)
-        # on the segment's normal, where the segment projects to one value
-        d = b - a
-        length = np.hypot(d[:, 0], d[:, 1])
-        ok = length > 0
+        apart = ((s_hi < lo_out) | (s_lo > hi_out)).any(axis=0)
+        inside = ((s_hi > lo_in) & (s_lo < hi_in)).all(axis=0)
+        # on the segment's normal, where the segment projects to one value (NaN for a zero-length
+        # segment, which then decides nothing)
+        dx, dy = b0 - a0, b1 - a1
+        length = np.hypot(dx, dy)
         with np.errstate(divide="ignore", invalid="ignore"):
-            nx, ny = -d[:, 1] / length, d[:, 0] / length
-        c = nx * a[:, 0] + ny * a[:, 1]  # (k,)
-        on_v = verts[..., 0] * nx[:, None] + verts[..., 1] * ny[:, None]  # (k, K)
-        v_lo, v_hi = on_v.min(axis=1), on_v.max(axis=1)
-        apart |= ok & ((c < v_lo - margin) | (c > v_hi + margin))
-        inside &= ok & (c > v_lo + margin) & (c < v_hi - margin) & self.convex[obstacle]
+            nx, ny = -dy / length, dx / length
+        c = nx * a0 + ny * a1  # (k,)
+        on_v = vx * nx + vy * ny  # (K, k)
+        v_lo, v_hi = on_v.min(axis=0), on_v.max(axis=0)
+        apart |= (c < v_lo - margin) | (c > v_hi + margin)
+        inside &= (c > v_lo + margin) & (c < v_hi - margin)
         hit = inside & ~apart
-        unsure = np.flatnonzero(~apart & ~inside)
+        unsure = (~(apart | inside)).nonzero()[0]
         if len(unsure):
             lines = shapely.linestrings(np.stack([a[unsure], b[unsure]], axis=1))  # (u, 2, 2)
             hit[unsure] = shapely.intersects(self.polys[obstacle[unsure]], lines)
@@ -265,9 +290,9 @@ def _visible(
     if m == 0 or n == 0:
         return visible
 
-    todo = footprint_distance(sensor_xy, users) <= range_m[:, None]  # (m, n)
-    mounted = np.flatnonzero(self_rows >= 0)
-    todo[mounted, self_rows[mounted]] = False
+    in_range = footprint_distance(sensor_xy, users) <= range_m[:, None]  # (m, n)
+    mounted = (self_rows >= 0).nonzero()[0]
+    in_range[mounted, self_rows[mounted]] = False
     points = sight_points(users)  # (n, P, 2)
     n_points = points.shape[1]
     if np.any(half_fov < math.pi):
@@ -276,12 +301,12 @@ def _visible(
         off = (off + math.pi) % (2 * math.pi) - math.pi
         in_fov = (np.abs(off) <= half_fov[:, None, None]) | (half_fov[:, None, None] >= math.pi)
         in_fov |= ~rel.any(axis=-1)  # a point at the sensor itself
-        todo = todo[:, :, None] & in_fov  # (m, n, P)
+        todo = in_range[:, :, None] & in_fov  # (m, n, P)
     else:
-        todo = np.repeat(todo[:, :, None], n_points, axis=2)
+        todo = None  # every sight point of a pair in range is in view
 
     # Large vehicles block sight; shrunk like the buildings so grazing does not count.
-    occ_rows = np.flatnonzero(~users.is_vru & (users.length > occluder_min.min()))
+    occ_rows = (~users.is_vru & (users.length > occluder_min.min())).nonzero()[0]
     obstacles = buildings
     if len(occ_rows):
         eps = 2 * SIGHT_TOLERANCE_M
@@ -289,8 +314,19 @@ def _visible(
             users.xy[occ_rows], users.heading[occ_rows],
             np.maximum(users.length[occ_rows] - eps, 0.0), np.maximum(users.width[occ_rows] - eps, 0.0),
         )
-        obstacles = buildings.concat(_Obstacles.boxes(corners, buildings.verts.shape[1]))
+        obstacles = buildings.concat(_Obstacles.boxes(corners, buildings.geom.shape[1]))
     n_buildings = len(buildings)
+
+    def near(si: np.ndarray, ti: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """(o, k) bool, obstacle o may block segment k (sensor si -> a point of user ti, a -> b)."""
+        lo, hi = np.minimum(a, b), np.maximum(a, b)
+        box = obstacles.bounds[:, :, None]  # (4, o, 1)
+        out = (lo[:, 0] <= box[2]) & (hi[:, 0] >= box[0]) & (lo[:, 1] <= box[3]) & (hi[:, 1] >= box[1])
+        if len(occ_rows):
+            # a vehicle blocks only other targets' sight lines, not its own carrier's, if long enough
+            occ = occ_rows[:, None]
+            out[n_buildings:] &= (occ != ti) & (occ != self_rows[si]) & (users.length[occ] > occluder_min[si])
+        return out
 
     def clear(si: np.ndarray, ti: np.ndarray, pj: np.ndarray) -> np.ndarray:
         """(k,) whether the segment sensor si -> point pj of user ti is unobstructed."""
@@ -298,24 +334,23 @@ def _visible(
         if len(si) == 0 or len(obstacles) == 0:
             return ~blocked
         a, b = sensor_xy[si], points[ti, pj]  # (k, 2) each
-        lo, hi = np.minimum(a, b), np.maximum(a, b)
-        box = obstacles.bounds
-        near = ((lo[:, None, 0] <= box[None, :, 2]) & (hi[:, None, 0] >= box[None, :, 0])
-                & (lo[:, None, 1] <= box[None, :, 3]) & (hi[:, None, 1] >= box[None, :, 1]))  # (k, o)
-        # a vehicle blocks only other targets' sight lines, not its own carrier's, if long enough
-        occ = occ_rows[None, :]
-        near[:, n_buildings:] &= ((occ != ti[:, None]) & (occ != self_rows[si][:, None])
-                                  & (users.length[occ] > occluder_min[si][:, None]))
-        line, obst = np.nonzero(near)
+        obst, line = np.nonzero(near(si, ti, a, b))  # sorted by obstacle
         blocked[line[obstacles.hit(a[line], b[line], obst)]] = True
         return ~blocked
 
-    # Centres first; the other sight points only where the centre is hidden.
-    si, ti = np.nonzero(todo[:, :, 0])
-    ok = clear(si, ti, np.zeros(len(si), dtype=int))
-    visible[si[ok], ti[ok]] = True
-    si, ti, pj = np.nonzero(todo[:, :, 1:] & ~visible[:, :, None])
-    ok = clear(si, ti, pj + 1)
+    # A pair whose centre's sight line meets no obstacle's bounding box is seen by its centre; the
+    # others have all their sight points tested at once.
+    si, ti = np.nonzero(in_range if todo is None else todo[:, :, 0])
+    risky = np.zeros(len(si), dtype=bool)
+    if len(obstacles) and len(si):
+        risky = near(si, ti, sensor_xy[si], points[ti, 0]).any(axis=0)
+    visible[si[~risky], ti[~risky]] = True
+    if todo is None:
+        si, ti = np.nonzero(in_range & ~visible)
+        si, ti, pj = np.repeat(si, n_points), np.repeat(ti, n_points), np.arange(len(si) * n_points) % n_points
+    else:
+        si, ti, pj = np.nonzero(todo & ~visible[:, :, None])
+    ok = clear(si, ti, pj)
     visible[si[ok], ti[ok]] = True
     return visible
 

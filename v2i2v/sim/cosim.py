@@ -23,6 +23,7 @@ import numpy as np
 from v2i2v.channel.v2i import ChannelConfig, V2IChannel
 from v2i2v.config import to_dict
 from v2i2v.controllers import make_controller
+from v2i2v.controllers.autoware import ONBOARD_LANE_CHANGE_MODE, ONBOARD_SPEED_MODE, AutowareParams, OnboardPlanner
 from v2i2v.controllers.base import Command, ControlContext, Controller
 from v2i2v.metrics.passage import MetricsConfig, PassageTracker
 from v2i2v.metrics.summary import summarize
@@ -38,6 +39,7 @@ PASSAGE_COLUMNS = [
     "passage", "vehicle_id", "site", "controller", "seed", "route", "maneuver", "depart_s", "arrive_s",
     "travel_time_s", "zone_time_s", "stop_time_s", "conflicts", "collisions", "min_ttc_s", "min_pet_s",
     "drac_mean", "drac_max", "ped_stop_distance_m", "fallbacks", "ended_by",
+    "first_seen_onboard_s", "first_seen_rsu_s",
 ]
 EVENT_COLUMNS = ["time_s", "kind", "vehicle_id", "other_id", "x", "y", "detail"]
 
@@ -63,6 +65,7 @@ class RunConfig:
     downlink: ChannelConfig = field(default_factory=ChannelConfig)  # RSU -> CAV commands (and broadcast detections)
     uplink: ChannelConfig = field(default_factory=ChannelConfig)  # CAV -> RSU reports
     perception: PerceptionConfig = field(default_factory=PerceptionConfig)
+    perception_picture: str | None = None  # PNG path: one moment of what the RSU and a CAV see
     metrics: MetricsConfig = field(default_factory=MetricsConfig)
     sumo_options: list[str] = field(default_factory=list)  # extra SUMO options, passed through
     gui: bool = False  # run sumo-gui
@@ -174,6 +177,7 @@ class CoSimulation:
         self.falling_back: set[str] = set()
         self.aborted = 0
         self.steps = 0
+        self._picture_pending = cfg.perception_picture is not None and self.twin is not None
         self._tmp = tempfile.TemporaryDirectory(prefix="v2i2v-")
         vtypes = write_vtypes(site, Path(self._tmp.name) / "vtypes.add.xml", dt)
         self.sim.start(site.net_file, [vtypes], cav_types=(CAV_TYPE,))
@@ -183,6 +187,7 @@ class CoSimulation:
         self.controller.reset(ControlContext(site=site, step_length_s=dt, cav_routes={},
                                              **_signal_context(api)))
         self.demand.install()
+        self._start_onboard()
         self.users = self.sim.road_users()
 
     def close(self) -> None:
@@ -201,6 +206,32 @@ class CoSimulation:
 
     # -- one step ----------------------------------------------------------------------------
 
+    def _perception_picture(self, users: RoadUsers, force: bool = False) -> None:
+        """Write the perception PNG at the first moment the RSU sees a road user that a CAV
+        near the zone cannot (the blind spot), or now if ``force``."""
+        cavs = [users.ids[i] for i in np.flatnonzero(users.is_cav)]
+        if not cavs:
+            return
+        views = self.twin.perception.sense(users, cav_ids=cavs)
+        reach = self.site.config.rsu.service_radius_m + self.site.config.rsu.observe_ring_m
+        near = np.linalg.norm(users.xy - self.zone.centre, axis=1) <= reach
+        best, best_hidden = None, 0
+        for k, cav in enumerate(cavs):
+            if not near[users.index()[cav]]:
+                continue
+            blind = int((views.rsu & ~views.cav[k] & near).sum())
+            if blind > best_hidden:
+                best, best_hidden = k, blind
+        if best is None and not force:
+            return
+        k = best if best is not None else 0
+        from v2i2v.perception import plot_perception
+
+        path = Path(self.config.perception_picture)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        plot_perception(self.site, users, views.rsu, cavs[k], views.cav[k], path)
+        self._picture_pending = False
+
     def view(self) -> RoadUsers:
         """What the RSU's controllers see now: the twin's fused detections (ground truth without perception)."""
         return self.twin.fused if self.twin is not None else self.users
@@ -213,6 +244,8 @@ class CoSimulation:
         now = users.time_s
         if self.twin is not None:
             self.twin.tick(users, api, [v for v, t in self.demand.alive.items() if t != CAV_TYPE])
+            if self._picture_pending and self.steps % 10 == 0:
+                self._perception_picture(users)
         self._log(self.zone.update(users, api))
         if self.controller.takes_over:
             if self.steps % self.decide_every == 0 and self.zone.controlled:
@@ -223,6 +256,8 @@ class CoSimulation:
             for msg in self.downlink.deliver(now):
                 self.latest[msg.receiver] = msg
             self._actuate(users, now)
+        if self.onboard is not None:
+            self._drive_onboard(users, now)
         sim.step()
         self.steps += 1
         collisions = sim.collisions()
@@ -235,7 +270,7 @@ class CoSimulation:
         self.users = users = sim.road_users()
         self._log(self.tracker.update(users, collisions))
         present = set(users.ids) | set(api.simulation.getPendingVehicles())
-        gone = [v for v in self.demand.alive if v not in present]
+        gone = [v for v in self.demand.alive if v not in present and not self.demand.waiting(v, sim.time_s)]
         done = []
         for vid in gone:
             self.latest.pop(vid, None)
@@ -275,6 +310,7 @@ class CoSimulation:
 
     def _finish(self, vid: str) -> dict[str, Any] | None:
         self.logged.discard(vid)
+        first_seen = self._first_seen(vid)
         m = self.tracker.finish(vid, self.sim.time_s, "collision" if vid in self.collided else "arrived")
         if self.target is not None and len(self.passages) >= self.target:
             return None  # two passages ended in the last step: keep exactly the requested count
@@ -282,11 +318,97 @@ class CoSimulation:
         cfg = self.config
         row = {"passage": len(self.passages), "vehicle_id": vid, "site": self.site.name,
                "controller": cfg.controller, "seed": self.seed, "route": route.id,
-               "maneuver": route.maneuver, **dataclasses.asdict(m)}
+               "maneuver": route.maneuver, **dataclasses.asdict(m), **first_seen}
         self.passages.append(row)
         if self.writer is not None:
             self.writer.add_passage(row)
         return row
+
+    # -- the CAVs' onboard stack ---------------------------------------------------------------
+
+    def _start_onboard(self) -> None:
+        """The onboard planner drives every CAV the RSU does not: all of them under ``autoware`` and
+        ``coop-perception``, those outside the zone under an RSU controller; under ``rule`` SUMO does."""
+        ctrl = self.controller
+        self.onboard: OnboardPlanner | None = None
+        if ctrl.takes_over or getattr(ctrl, "onboard_everywhere", False):
+            params = getattr(ctrl, "planner_params", None)
+            self.onboard = OnboardPlanner(self.site, self.config.step_length_s,
+                                          params if isinstance(params, AutowareParams) else None,
+                                          signal_state=ctrl.ctx.signal_state)
+        self.onboard_rsu_fused = bool(getattr(ctrl, "with_rsu_detections", False))
+        self.onboard_cmd: dict[str, Command] = {}  # CAV -> its planner's latest command
+        self.onboard_driven: set[str] = set()  # CAVs the planner drives (speed mode 32, lane-change mode 0)
+        self.onboard_lc: dict[str, tuple[str, int]] = {}  # CAV -> (edge, target lane index) of a lane change under way
+        self._rsu_driven: set[str] = set()  # CAVs the RSU actuated in the last step
+
+    def _drive_onboard(self, users: RoadUsers, now: float) -> None:
+        """Plan (on a decision tick, or for a CAV it just got) and apply each onboard-driven CAV's command.
+
+        The planner acts on the CAV's own detections (plus the RSU's broadcast under
+        ``coop-perception``), with no V2I delay. A CAV the RSU has just handed back keeps
+        SUMO's driver for that one step (the hand-back restored it) and is taken over at
+        the next; one the RSU has just taken over stays with the planner until the RSU's
+        first command arrives.
+        """
+        api, dt, hold = self.sim.api, self.config.step_length_s, self.config.downlink.hold_s
+        rsu: set[str] = set()
+        if self.controller.takes_over:  # the RSU actuates a CAV once its first command is in, or it falls back
+            rsu = {v for v, since in self.zone.controlled.items() if v in self.latest or now - since > hold + 1e-9}
+        handed_back = self._rsu_driven - rsu
+        self._rsu_driven = rsu
+        cavs = [users.ids[i] for i in np.flatnonzero(users.is_cav)]
+        driven = [v for v in cavs if v not in rsu and v not in handed_back]
+        for vid in self.onboard_driven - set(driven):
+            self.onboard_driven.discard(vid)
+            self.onboard_cmd.pop(vid, None)
+            self.onboard_lc.pop(vid, None)
+            self.onboard.forget(vid)
+        tick = self.steps % self.decide_every == 0
+        rows = users.index()
+        for vid in driven:
+            if vid not in self.onboard_driven:
+                api.vehicle.setSpeedMode(vid, ONBOARD_SPEED_MODE)
+                api.vehicle.setLaneChangeMode(vid, ONBOARD_LANE_CHANGE_MODE)
+                self.onboard_driven.add(vid)
+            if tick or vid not in self.onboard_cmd:
+                if self.twin is not None:
+                    view = self.twin.onboard_view(vid, with_rsu=self.onboard_rsu_fused)
+                else:
+                    view = users
+                self.onboard_cmd[vid] = self.onboard.plan(vid, users, view, self.demand.route_of[vid])
+            cmd = self.onboard_cmd[vid]
+            api.vehicle.setAcceleration(vid, cmd.accel_mps2, dt)
+            lane = users.lane[rows[vid]] if users.lane else ""
+            edge, _, index = lane.rpartition("_")
+            if cmd.lane_change and vid not in self.onboard_lc and edge and not lane.startswith(":"):
+                self.onboard_lc[vid] = (edge, int(index) + int(cmd.lane_change))
+            if vid in self.onboard_lc:
+                self._onboard_lane_change(vid, edge, index)
+
+    def _onboard_lane_change(self, vid: str, edge: str, index: str) -> None:
+        """Carry a commanded lane change through: move to the target lane, then centre in it
+        (the sublane model leaves a car where its manoeuvre ended under lane-change mode 0)."""
+        api, dt = self.sim.api, self.config.step_length_s
+        target_edge, target = self.onboard_lc[vid]
+        if edge != target_edge:
+            del self.onboard_lc[vid]
+        elif int(index) != target:
+            api.vehicle.changeLane(vid, target, dt)
+        else:
+            lat = api.vehicle.getLateralLanePosition(vid)
+            if abs(lat) > 0.05:
+                api.vehicle.changeSublane(vid, -lat)
+            else:
+                del self.onboard_lc[vid]
+
+    def _first_seen(self, vid: str) -> dict[str, float]:
+        """When the CAV's own sensor and the RSU first saw the passage's most critical foe [s]; NaN if never."""
+        foe = self.tracker.critical_foe(vid)
+        if self.twin is None or foe is None:
+            return {"first_seen_onboard_s": math.nan, "first_seen_rsu_s": math.nan}
+        return {"first_seen_onboard_s": self.twin.onboard_first_seen.get((vid, foe), math.nan),
+                "first_seen_rsu_s": self.twin.rsu_first_seen.get(foe, math.nan)}
 
     # -- a whole run -------------------------------------------------------------------------
 
@@ -307,6 +429,8 @@ class CoSimulation:
         finally:
             if self.sim is not None and self.sim.running:
                 sim_time = self.sim.time_s
+                if self._picture_pending:
+                    self._perception_picture(self.users, force=True)
             self.close()
 
         import pandas as pd

@@ -7,6 +7,7 @@ the same demand.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
@@ -89,6 +90,7 @@ class Demand:
     refill_cavs: bool = True  # replace arriving CAVs (False: an episode's fixed set of CAVs)
     alive: dict[str, str] = field(default_factory=dict)  # vehicle id -> type id, not yet gone
     route_of: dict[str, Route] = field(default_factory=dict)  # vehicle id -> route
+    scheduled: dict[str, float] = field(default_factory=dict)  # scripted vehicle id -> departure time [s]
     repetition: int = 0
     _count: int = 0
     _filled: bool = False
@@ -201,11 +203,17 @@ class Demand:
                                      departSpeed=f"{v.depart_speed_mps:g}")
             self.alive[vid] = type_id
             self.route_of[vid] = route
+            self.scheduled[vid] = t
             self._rep_ids.add(vid)
         for p in sc.pedestrians if self.pedestrians else ():
             t = now_s + step + p.depart_s + self.rng.uniform(-p.depart_jitter_s, p.depart_jitter_s)
             t = max(now_s + step, round(t / step) * step)
             self._add_person(f"{p.id}.r{rep}", p.edges, round(t, 2), p.careless, p.depart_pos_m, p.speed_mps)
+
+    def waiting(self, vid: str, now_s: float) -> bool:
+        """Whether scripted vehicle ``vid`` has not been inserted yet: SUMO lists a vehicle
+        (running or pending) only after the step that follows its departure time."""
+        return self.scheduled.get(vid, -math.inf) >= now_s - 1e-6
 
     def update(self, gone: list[str]) -> list[str]:
         """After a step: forget ``gone`` vehicles and top the scenario up.
@@ -215,6 +223,7 @@ class Demand:
         """
         for vid in gone:
             self.alive.pop(vid, None)
+            self.scheduled.pop(vid, None)
         now = self.sim.time_s
         sc = self.scenario_config
         removed: list[str] = []
@@ -224,6 +233,7 @@ class Demand:
                 for vid in sorted(self._rep_ids & self.alive.keys()):
                     self.sim.api.vehicle.remove(vid)
                     self.alive.pop(vid, None)
+                    self.scheduled.pop(vid, None)
                     removed.append(vid)
                 self._start_repetition(now)
         self._refill(now)

@@ -21,13 +21,6 @@ from v2i2v.world import Kind, RoadUsers, front_to_centre, sumo_angle_to_heading
 
 STEP_TOLERANCE_S = 1e-9
 
-_VEHICLE_VARS = ("VAR_POSITION", "VAR_ANGLE", "VAR_SPEED", "VAR_ACCELERATION", "VAR_LENGTH", "VAR_WIDTH",
-                 "VAR_LANEPOSITION", "VAR_LANE_ID", "VAR_VEHICLECLASS", "VAR_TYPE")
-"""TraCI variables each vehicle is subscribed to for :meth:`Simulation.road_users`."""
-_PERSON_VARS = ("VAR_POSITION", "VAR_ANGLE", "VAR_SPEED", "VAR_LENGTH", "VAR_WIDTH", "VAR_LANEPOSITION",
-                "VAR_LANE_ID")
-"""TraCI variables each person is subscribed to."""
-
 
 def sumo_home() -> Path:
     """SUMO_HOME of the pinned ``eclipse-sumo`` wheel (never a system install)."""
@@ -187,27 +180,31 @@ class Simulation:
     def road_users(self, with_persons: bool = True) -> RoadUsers:
         """Every vehicle (and person) now in the network as one snapshot.
 
-        The values come from libsumo subscriptions (:meth:`_subscribed`), which
-        SUMO fills at the end of each step: the state after the last step, the
-        same as the getters give until a setter with immediate effect (such as
-        ``setLength``) is called.
+        Each quantity is read for all vehicles in one pass and converted to an
+        array once. (libsumo subscriptions measured slower: SUMO then assembles
+        every result in its step, and converting them costs as much as the getters.)
         """
-        tc = self.api.constants
-        vids, vres = self._subscribed(self.api.vehicle, _VEHICLE_VARS)
-        pids, pres = self._subscribed(self.api.person, _PERSON_VARS) if with_persons else ((), [])
-        res = vres + pres
-        n, nveh = len(res), len(vids)
-        col = lambda var: np.array([r[var] for r in res], dtype=float).reshape(n)  # noqa: E731
-        xy = np.array([r[tc.VAR_POSITION] for r in res], dtype=float).reshape(n, 2)
-        angle, speed, length, width, lane_pos = (col(var) for var in (
-            tc.VAR_ANGLE, tc.VAR_SPEED, tc.VAR_LENGTH, tc.VAR_WIDTH, tc.VAR_LANEPOSITION))
-        accel = np.zeros(n)
-        accel[:nveh] = [r[tc.VAR_ACCELERATION] for r in vres]
-        kind = np.full(n, Kind.PEDESTRIAN, dtype=int)
-        kind[:nveh] = [_vclass_kind(r[tc.VAR_VEHICLECLASS]) for r in vres]
-        is_cav = np.zeros(n, dtype=bool)
-        is_cav[:nveh] = [r[tc.VAR_TYPE] in self._cav_types for r in vres]
-        lanes = [r[tc.VAR_LANE_ID] for r in res]
+        v, p = self.api.vehicle, self.api.person
+        vids = v.getIDList()
+        pids = p.getIDList() if with_persons else ()
+        nveh = len(vids)
+        xy = np.array([v.getPosition(i) for i in vids] + [p.getPosition(i) for i in pids], dtype=float)
+        xy = xy.reshape(nveh + len(pids), 2)
+
+        def col(getter_v, getter_p=None) -> np.ndarray:
+            values = [getter_v(i) for i in vids]
+            if getter_p is not None:
+                values += [getter_p(i) for i in pids]
+            else:
+                values += [0.0] * len(pids)
+            return np.array(values, dtype=float)
+
+        angle, speed, accel = col(v.getAngle, p.getAngle), col(v.getSpeed, p.getSpeed), col(v.getAcceleration)
+        length, width = col(v.getLength, p.getLength), col(v.getWidth, p.getWidth)
+        lane_pos = col(v.getLanePosition, p.getLanePosition)
+        lanes = [v.getLaneID(i) for i in vids] + [p.getLaneID(i) for i in pids]
+        kind = np.array([_vclass_kind(v.getVehicleClass(i)) for i in vids] + [Kind.PEDESTRIAN] * len(pids), dtype=int)
+        is_cav = np.array([v.getTypeID(i) in self._cav_types for i in vids] + [False] * len(pids), dtype=bool)
         heading = sumo_angle_to_heading(angle)
         # SUMO places vehicles by their front bumper and persons by their centre.
         if nveh:
@@ -217,23 +214,6 @@ class Simulation:
             heading=heading, speed=speed, accel=accel, length=length, width=width,
             lane=tuple(lanes), lane_pos=lane_pos,
         )
-
-    def _subscribed(self, domain: Any, variables: tuple[str, ...]) -> tuple[tuple[str, ...], list[dict[int, Any]]]:
-        """Ids in ``domain`` (``api.vehicle`` or ``api.person``) and each one's subscribed values.
-
-        The simulation owns the subscriptions of its vehicles and persons: one
-        not yet subscribed (departed in the last step) is subscribed here, which
-        reads its values at once; SUMO drops a subscription when its object leaves.
-        """
-        tc = self.api.constants
-        codes = [getattr(tc, v) for v in variables]
-        ids = domain.getIDList()
-        got = domain.getAllSubscriptionResults()
-        for oid in ids:
-            if oid not in got:
-                domain.subscribe(oid, codes)
-                got[oid] = domain.getSubscriptionResults(oid)
-        return ids, [got[oid] for oid in ids]
 
 
 def _vclass_kind(vclass: str) -> Kind:

@@ -8,6 +8,13 @@ says their links are foes, where they lead into the same lane (merging), or
 where a vehicle movement leaves or enters an edge a crossing crosses; their
 *conflict area* is the intersection of the two footprints.
 
+Where along a path an area lies (its *span*) is measured with narrower bands, a
+vehicle's width plus a margin (:data:`VEHICLE_HALF_WIDTH_M`) around each
+centreline: lane-wide footprints of two lanes that meet at a shallow angle
+overlap far upstream of where two vehicles on them could touch, and SUMO's
+waiting position inside a junction (before an internal junction) lies in that
+stretch. An area whose bands do not overlap is on no path.
+
 Distances along a path are geometric, in metres along the lanes' shapes; a
 SUMO lane position converts with the lane's shape-to-length ratio
 (:meth:`LanePath.front_s`).
@@ -30,6 +37,9 @@ ConflictKind = Literal["crossing", "merging", "pedestrian"]
 
 MIN_AREA_M2 = 0.1
 """Footprint overlaps smaller than this [m^2] are touching edges, not conflicts."""
+
+VEHICLE_HALF_WIDTH_M = 1.15
+"""Half-width of the band a vehicle sweeps along a centreline, for spans [m] (1.8 m car, 0.25 m margin a side)."""
 
 
 @dataclass(frozen=True)
@@ -54,6 +64,7 @@ class Movement:
     lanes: tuple[str, ...]  # internal lanes in driving order (the crossing lane for a crossing)
     line: LineString  # centreline through the junction [m]
     footprint: Polygon  # centreline buffered by half the lane width [m]
+    band: Polygon  # what a vehicle on it sweeps (the footprint for a crossing) [m]
     is_crossing: bool  # a pedestrian crossing
     crossed_edges: frozenset[str] = frozenset()  # edges a crossing crosses
 
@@ -113,6 +124,11 @@ def _shape_line(points: Sequence[Sequence[float]]) -> LineString | None:
     return LineString(dedup) if len(dedup) >= 2 else None
 
 
+def _pieces(geom, min_area: float) -> list[Polygon]:
+    """The polygons of ``geom`` of at least ``min_area`` [m^2]."""
+    return [g for g in getattr(geom, "geoms", [geom]) if isinstance(g, Polygon) and g.area >= min_area]
+
+
 def _span(line: LineString, poly) -> tuple[float, float]:
     """[s_in, s_out] of ``poly`` projected on ``line`` [m]."""
     coords = np.concatenate([np.asarray(g.exterior.coords) for g in getattr(poly, "geoms", [poly])])
@@ -130,11 +146,12 @@ class ConflictMap:
         self._lane_len: dict[str, float] = {}  # shape length [m]
         self._build_movements()
         self.areas: list[ConflictArea] = []
-        self._spans: dict[str, list[tuple[int, float, float]]] = {m: [] for m in self.movements}
-        self._build_areas()
         self.by_lane: dict[str, list[ConflictArea]] = {}
-        for lane, (mv, _, _) in self._chain_pos.items():
-            self.by_lane[lane] = [self.areas[k] for k, _, _ in self._spans[mv.id]]
+        self._spans: dict[str, list[tuple[int, float, float]]] = {m: [] for m in self.movements}
+        self._swept: dict[int, Polygon] = {}  # area index -> the part two vehicles' bands share
+        # movement -> (sibling from the same lane, how far along the sibling the two still share road [m])
+        self.siblings: dict[str, list[tuple[str, float]]] = {m: [] for m in self.movements}
+        self._build_areas()
         self.crossings: list[Crossing] = self._build_crossings()
         self._paths: dict[tuple[tuple[str, ...], str], LanePath | None] = {}
         self._lane_paths: dict[str, list[LanePath]] = {}
@@ -191,7 +208,9 @@ class ConflictMap:
                 mv = Movement(
                     junction=node.getID(), link_index=int(index), from_lane=from_lane.getID(),
                     to_lane=after.getID(), lanes=tuple(lane.getID() for lane in lanes), line=line,
-                    footprint=line.buffer(width / 2.0, cap_style="flat"), is_crossing=to_fn == "crossing",
+                    footprint=line.buffer(width / 2.0, cap_style="flat"),
+                    band=line.buffer(width / 2.0 if to_fn == "crossing" else VEHICLE_HALF_WIDTH_M, cap_style="flat"),
+                    is_crossing=to_fn == "crossing",
                     crossed_edges=crossed,
                 )
                 self.movements[mv.id] = mv
@@ -208,13 +227,14 @@ class ConflictMap:
             node = self.net.getNode(junction)
             for i, first in enumerate(mvs):
                 for second in mvs[i + 1:]:
+                    if not (first.is_crossing or second.is_crossing) and first.from_lane == second.from_lane:
+                        self._add_siblings(first, second)
                     kind = self._pair_kind(node, first, second)
                     if kind is None:
                         continue
                     a, b = (second, first) if first.is_crossing else (first, second)  # vehicle first
-                    overlap = a.footprint.intersection(b.footprint)
-                    pieces = [g for g in getattr(overlap, "geoms", [overlap])
-                              if isinstance(g, Polygon) and g.area >= MIN_AREA_M2]
+                    pieces = _pieces(a.footprint.intersection(b.footprint), MIN_AREA_M2)
+                    swept = a.band.intersection(b.band)
                     for n, piece in enumerate(pieces):
                         suffix = f"#{n}" if len(pieces) > 1 else ""
                         k = len(self.areas)
@@ -222,8 +242,22 @@ class ConflictMap:
                             id=f"{a.id}|{b.id}{suffix}", lanes=(a.id, b.id), polygon=piece, kind=kind,
                             junction=junction,
                         ))
-                        for mv in (a, b):
-                            self._spans[mv.id].append((k, *_span(mv.line, piece)))
+                        for lane in a.lanes + b.lanes:
+                            self.by_lane.setdefault(lane, []).append(self.areas[k])
+                        core = _pieces(swept.intersection(piece), 1e-3)
+                        if core:
+                            self._swept[k] = shapely.union_all(core)
+                            for mv in (a, b):
+                                self._spans[mv.id].append((k, *_span(mv.line, self._swept[k])))
+
+    def _add_siblings(self, a: Movement, b: Movement) -> None:
+        """Movements that leave one lane share road until they diverge: not a conflict
+        area, but a vehicle on one is still ahead of a vehicle on the other there."""
+        shared = _pieces(a.band.intersection(b.band), MIN_AREA_M2)
+        if shared:
+            both = shapely.union_all(shared)
+            self.siblings[a.id].append((b.id, _span(b.line, both)[1]))
+            self.siblings[b.id].append((a.id, _span(a.line, both)[1]))
 
     @staticmethod
     def _pair_kind(node, a: Movement, b: Movement) -> ConflictKind | None:
@@ -256,11 +290,16 @@ class ConflictMap:
                 continue
             direction = (end - start) / length
             chord = LineString([start, end])
-            spans = tuple((k, *_span(chord, self.areas[k].polygon)) for k, _, _ in self._spans[mv.id])
+            spans = tuple((k, *_span(chord, self._swept[k])) for k, _, _ in self._spans[mv.id])
             out.append(Crossing(mv.id, start, direction, length, lane.getWidth(), spans))
         return out
 
     # -- paths -------------------------------------------------------------------------------
+
+    def lane_scale(self, lane_id: str) -> float:
+        """Shape length over SUMO length of a lane [-] (lane positions -> path distances)."""
+        lane = self._lane(lane_id)
+        return self.shape_length(lane_id) / lane.getLength() if lane is not None and lane.getLength() > 0 else 1.0
 
     def movement_of(self, lane_id: str) -> tuple[Movement, int, float] | None:
         """(movement, index in its chain, offset of the lane's start from the movement's start [m])."""

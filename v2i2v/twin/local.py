@@ -95,23 +95,32 @@ class LocalTwin:
         for cav in [c for c, r in self._reports.items() if c not in present or now - r.time_s > self.config.report_max_age_s]:
             del self._reports[cav]
         own = self._rsu_buffer.get(now)
-        self.fused = fuse(own if own is not None else RoadUsers.empty(now), list(self._reports.values()))
+        sources = (own, *self._reports.values())
+        last = getattr(self, "_fused_sources", ())
+        # new detections arrive every other step: fuse again only when a source changed (same inputs, same result)
+        if own is None or len(sources) != len(last) or any(a is not b for a, b in zip(sources, last)):
+            self.fused = fuse(own if own is not None else RoadUsers.empty(now), list(sources[1:]))
+            self._fused_sources = sources
 
     def _sense(self, users: RoadUsers, now: float, api: Any, hdv_ids: Sequence[str]) -> None:
-        cav_ids = [users.ids[i] for i in np.flatnonzero(users.is_cav)]
+        cav_rows = users.is_cav.nonzero()[0].tolist()
+        cav_ids = [users.ids[i] for i in cav_rows]
         index = users.index()
         hdv_ids = [h for h in hdv_ids if h in index]
         views = self.perception.sense(users, cav_ids=cav_ids, hdv_ids=hdv_ids)
-        for j in np.flatnonzero(views.rsu):
-            self.rsu_first_seen.setdefault(users.ids[j], now)
+        ids = users.ids
+        for j in views.rsu.nonzero()[0].tolist():
+            self.rsu_first_seen.setdefault(ids[j], now)
         self._rsu_buffer.push(detect(users, views.rsu, self.rsu_cfg, self.rng), now)
         for k, cav in enumerate(cav_ids):
             seen = views.cav[k]
-            for j in np.flatnonzero(seen):
-                self.onboard_first_seen.setdefault((cav, users.ids[j]), now)
-            buf = self._onboard_buffers.setdefault(cav, LatencyBuffer(self.config.onboard.latency_s, self.step_length_s))
+            for j in seen.nonzero()[0].tolist():
+                self.onboard_first_seen.setdefault((cav, ids[j]), now)
+            buf = self._onboard_buffers.get(cav)
+            if buf is None:
+                buf = self._onboard_buffers[cav] = LatencyBuffer(self.config.onboard.latency_s, self.step_length_s)
             buf.push(detect(users, seen, self.config.onboard, self.rng), now)
-            self.uplink.send(now, cav, "rsu", cav_report(users, cav, seen, self.config.onboard, self.rng))
+            self.uplink.send(now, cav, "rsu", cav_report(users, cav, seen, self.config.onboard, self.rng, cav_rows[k]))
         for cav in set(self._onboard_buffers) - set(cav_ids):
             del self._onboard_buffers[cav]
         if self.fused is not None and len(self.fused):

@@ -1,0 +1,214 @@
+"""The onboard planner (``autoware``, ``coop-perception``) on hand-built snapshots of the
+bundled sites: car-following, pedestrians it sees and does not see, gap acceptance and
+right of way, signals, stop signs, lane changes."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import sumolib.geomhelper as geom
+
+from v2i2v.controllers import make_controller
+from v2i2v.controllers.autoware import (
+    AutowareController, AutowareParams, CoopPerceptionController, OnboardPlanner, _idm,
+)
+from v2i2v.controllers.kinematics import idm_accel
+from v2i2v.sites.site import Site, load_site
+from v2i2v.world import Kind, RoadUsers
+
+DT = 0.05
+CROSSWALK_NORTH = (1.38, 4.75)  # campus: the north crosswalk's centreline over the southbound lane n_in_1
+STOP_LINE = 93.25  # campus: every approach lane's length; its stop line and near crosswalk start there [m]
+
+
+@pytest.fixture(scope="module")
+def campus() -> Site:
+    return load_site("campus")
+
+
+def vehicle(site: Site, vid: str, lane: str, pos: float, speed: float, cav: bool = False) -> dict:
+    """A car with its front at lane position ``pos`` [m] on ``lane``."""
+    shape = site.net.getLane(lane).getShape()
+    x, y = geom.positionAtShapeOffset(shape, pos)
+    heading = _heading(shape, pos)
+    return dict(id=vid, kind=Kind.CAR, x=x - 2.25 * math.cos(heading), y=y - 2.25 * math.sin(heading),
+                heading=heading, speed=speed, length=4.5, width=1.8, lane=lane, pos=pos, cav=cav)
+
+
+def _heading(shape, pos: float) -> float:
+    """Heading [rad] of the shape's segment at offset ``pos``."""
+    done = 0.0
+    for (x0, y0), (x1, y1) in zip(shape, shape[1:]):
+        seg = math.hypot(x1 - x0, y1 - y0)
+        if done + seg >= pos or (x1, y1) == tuple(shape[-1]):
+            return math.atan2(y1 - y0, x1 - x0)
+        done += seg
+    return 0.0
+
+
+def pedestrian(pid: str, xy: tuple[float, float], heading: float = 0.0, speed: float = 0.0,
+               lane: str = ":C_c2_0") -> dict:
+    return dict(id=pid, kind=Kind.PEDESTRIAN, x=xy[0], y=xy[1], heading=heading, speed=speed, length=0.5,
+                width=0.5, lane=lane, pos=0.0, cav=False)
+
+
+def users(rows: list[dict], time_s: float = 10.0) -> RoadUsers:
+    col = lambda key, dtype=float: np.array([r[key] for r in rows], dtype=dtype)  # noqa: E731
+    return RoadUsers(
+        time_s=time_s, ids=tuple(r["id"] for r in rows), kind=col("kind", int), is_cav=col("cav", bool),
+        xy=np.array([(r["x"], r["y"]) for r in rows], dtype=float).reshape(len(rows), 2),
+        heading=col("heading"), speed=col("speed"), accel=np.zeros(len(rows)), length=col("length"),
+        width=col("width"), lane=tuple(r["lane"] for r in rows), lane_pos=col("pos"),
+    )
+
+
+def drive(planner: OnboardPlanner, site: Site, route: str, lane: str, pos: float, speed: float,
+          others: list[dict], seen: bool = True, seconds: float = 8.0) -> tuple[float, float]:
+    """Move the ego along its (straight) lane under the planner's commands, the others standing still;
+    returns (largest lane position the front reached [m], final speed [m/s])."""
+    v, x = speed, pos
+    cmd = None
+    for k in range(round(seconds / DT)):
+        ego = vehicle(site, "ego", lane, min(x, site.net.getLane(lane).getLength()), v, cav=True)
+        truth = users([ego, *others], time_s=k * DT)
+        if k % 2 == 0:
+            cmd = planner.plan("ego", truth, users(others if seen else [], time_s=k * DT), site.route(route))
+        v = max(0.0, v + cmd.accel_mps2 * DT)
+        x += v * DT
+    return x, v
+
+
+def planner_for(site: Site, signal_state=None) -> OnboardPlanner:
+    return OnboardPlanner(site, DT, AutowareParams(), signal_state=signal_state)
+
+
+def test_scalar_idm_is_the_kinematics_idm():
+    p = planner_for(load_site("campus")).idm
+    for v, v0, gap, dv in [(5.0, 5.56, 15.5, 2.0), (0.0, 13.9, 3.0, 0.0), (12.0, 13.9, math.inf, 0.0), (8.0, 8.3, 0.5, 8.0)]:
+        assert _idm(v, v0, gap, dv, p) == pytest.approx(idm_accel(v, v0, gap, dv, p), rel=1e-9, abs=1e-9)
+
+
+def test_follows_a_perceived_leader_with_idm(campus):
+    planner = planner_for(campus)
+    ego = vehicle(campus, "ego", "n_in_1", 40.0, 5.0, cav=True)
+    lead = vehicle(campus, "lead", "n_in_1", 60.0, 3.0)
+    cmd = planner.plan("ego", users([ego, lead]), users([lead]), campus.route("n_s"))
+    v0 = campus.net.getLane("n_in_1").getSpeed()
+    assert cmd.accel_mps2 == pytest.approx(idm_accel(5.0, v0, 60.0 - 4.5 - 40.0, 5.0 - 3.0, planner.idm), abs=1e-6)
+    assert cmd.lane_change == 0
+    # The same leader, not perceived: free-road IDM.
+    free = planner.plan("ego", users([ego, lead]), users([]), campus.route("n_s"))
+    assert free.accel_mps2 == pytest.approx(idm_accel(5.0, v0, math.inf, 0.0, planner.idm), abs=1e-6)
+
+
+def test_a_car_changing_into_its_lane_is_a_leader(campus):
+    """A perceived car whose footprint already overlaps the path ahead is followed, whatever its lane label."""
+    planner = planner_for(campus)
+    ego = vehicle(campus, "ego", "w_in_1", 40.0, 5.0, cav=True)
+    other = vehicle(campus, "other", ":C_9_0", 0.5, 2.0)  # just into the left turn that leaves the same lane
+    cmd = planner.plan("ego", users([ego, other]), users([other]), campus.route("w_e"))
+    assert cmd.accel_mps2 < idm_accel(5.0, 5.56, math.inf, 0.0, planner.idm) - 0.01
+
+
+def test_stops_for_a_perceived_pedestrian_on_its_crosswalk(campus):
+    planner = planner_for(campus)
+    ped = pedestrian("ped", CROSSWALK_NORTH)
+    reached, speed = drive(planner, campus, "n_s", "n_in_1", 75.0, 5.0, [ped], seconds=12.0)
+    assert speed < 0.05
+    buffer = planner.params.ped_stop_buffer_m
+    assert STOP_LINE - buffer - 0.5 < reached < STOP_LINE  # stopped just before the crosswalk
+
+
+def test_a_walking_pedestrian_about_to_step_on_stops_it_too(campus):
+    planner = planner_for(campus)
+    # 1 m short of the crosswalk's east end, walking west onto it.
+    ped = pedestrian("ped", (3.75, 4.75), heading=math.pi, speed=1.2, lane=":C_w2_0")
+    ego = vehicle(campus, "ego", "n_in_1", 80.0, 5.0, cav=True)
+    cmd = planner.plan("ego", users([ego, ped]), users([ped]), campus.route("n_s"))
+    assert cmd.accel_mps2 < -1.0
+
+
+def test_does_not_stop_for_a_pedestrian_it_cannot_see(campus):
+    planner = planner_for(campus)
+    ped = pedestrian("ped", CROSSWALK_NORTH)
+    reached, speed = drive(planner, campus, "n_s", "n_in_1", 75.0, 5.0, [ped], seen=False, seconds=4.0)
+    assert reached > STOP_LINE and speed > 4.0  # drove onto the crosswalk at speed: the baseline's blind spot
+
+
+def test_waits_for_a_perceived_crossing_vehicle_under_the_critical_gap(campus):
+    """The side road yields: a main-road car arriving sooner than the critical gap stops it at the
+    line; one far enough away lets it go."""
+    route = campus.route("n_s")
+    ego = vehicle(campus, "ego", "n_in_1", 86.0, 5.0, cav=True)
+    near = vehicle(campus, "foe", "w_in_1", 80.0, 5.5)  # about 3 s from the conflict area
+    far = vehicle(campus, "foe", "w_in_1", 15.0, 5.5)  # about 14 s away: longer than 6.5 s after the ego
+    waits = planner_for(campus).plan("ego", users([ego, near]), users([near]), route)
+    goes = planner_for(campus).plan("ego", users([ego, far]), users([far]), route)
+    assert waits.accel_mps2 < -2.0
+    assert goes.accel_mps2 > 0.0
+    reached, speed = drive(planner_for(campus), campus, "n_s", "n_in_1", 80.0, 5.0, [dict(near, speed=5.5)])
+    assert speed < 0.05 and reached < STOP_LINE  # stood at the line (the foe, frozen here, keeps the gap short)
+
+
+def test_the_major_road_does_not_yield_unless_the_foe_is_committed(campus):
+    route = campus.route("w_e")
+    ego = vehicle(campus, "ego", "w_in_1", 84.0, 5.5, cav=True)
+    minor = vehicle(campus, "foe", "n_in_1", 80.0, 5.0)  # 13 m from its line: it can still stop
+    inside = vehicle(campus, "foe", ":C_7_0", 1.0, 5.0)  # already in the junction
+    free = idm_accel(5.5, 5.56, math.inf, 0.0, planner_for(campus).idm)
+    has_way = planner_for(campus).plan("ego", users([ego, minor]), users([minor]), route)
+    gives_way = planner_for(campus).plan("ego", users([ego, inside]), users([inside]), route)
+    assert has_way.accel_mps2 == pytest.approx(free, abs=1e-6)
+    assert gives_way.accel_mps2 < -1.0
+
+
+def test_stops_on_red_and_goes_on_green():
+    site = load_site("fukuoka")
+    for state, stops in (("r", True), ("G", False)):
+        planner = planner_for(site, signal_state=lambda lane, s=state: s)
+        reached, speed = drive(planner, site, "w_e", "w_in_2", 160.0, 10.0, [], seconds=10.0)
+        line = site.net.getLane("w_in_2").getLength()
+        if stops:
+            assert speed < 0.05 and line - 1.5 < reached < line
+        else:
+            assert reached > line
+
+
+def test_stands_at_a_stop_sign_before_going():
+    site = load_site("tokushima")
+    planner = planner_for(site)
+    lane = "s_in_1"
+    pos = site.net.getLane(lane).getLength() - planner.params.stop_margin_m - 0.2
+    route = site.route("s_w")
+    standing = [planner.plan("ego", users([vehicle(site, "ego", lane, pos, 0.0, cav=True)], time_s=t),
+                             users([], time_s=t), route).accel_mps2 for t in np.arange(0.0, 1.6, 0.1)]
+    assert max(standing[:9]) < 0.3  # holds (creeps at most the last 0.2 m) for the stop duration
+    assert standing[-1] > 1.0  # then goes
+
+
+def test_changes_lanes_off_the_acceleration_lane_into_a_safe_gap_only():
+    site = load_site("hyogo")
+    route = site.route("ramp")
+    ego = vehicle(site, "ego", "accel_1", 10.0, 12.0, cav=True)
+    assert planner_for(site).plan("ego", users([ego]), users([]), route).lane_change == +1
+    beside = vehicle(site, "car", "accel_2", 12.0, 12.0)
+    cmd = planner_for(site).plan("ego", users([ego, beside]), users([beside]), route)
+    assert cmd.lane_change == 0
+    hidden = planner_for(site).plan("ego", users([ego, beside]), users([]), route)
+    assert hidden.lane_change == +1  # a car it does not perceive is no reason to wait
+    # Without a gap it stops before the lane ends rather than run out of it.
+    end = site.net.getLane("accel_1").getLength()
+    close = vehicle(site, "ego", "accel_1", end - 20.0, 12.0, cav=True)
+    beside = vehicle(site, "car", "accel_2", end - 18.0, 12.0)
+    assert planner_for(site).plan("ego", users([close, beside]), users([beside]), route).accel_mps2 < -2.0
+
+
+def test_controllers_are_registered_as_onboard_baselines():
+    auto, coop = make_controller("autoware"), make_controller("coop-perception")
+    assert isinstance(auto, AutowareController) and isinstance(coop, CoopPerceptionController)
+    for ctrl in (auto, coop):
+        assert ctrl.takes_over is False and ctrl.onboard_everywhere is True
+        assert ctrl.act(RoadUsers.empty(), []) == {}
+    assert auto.with_rsu_detections is False and coop.with_rsu_detections is True

@@ -1,0 +1,390 @@
+"""rsu-fcfs: reservation logic on hand-built snapshots, the kinematics it relies on,
+and a short libsumo run where two CAVs on crossing paths would otherwise collide."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import sumolib
+
+from v2i2v.controllers.base import ControlContext
+from v2i2v.controllers.fcfs import FCFSConfig, FCFSController
+from v2i2v.controllers.kinematics import (
+    IDMParams, accel_to_arrive, accel_to_stop, arrival_speed, idm_accel, stopping_distance, travel_time,
+)
+from v2i2v.sim.simulation import Simulation, SimulationConfig, sumo_binary
+from v2i2v.sites.conflicts import conflict_map
+from v2i2v.sites.site import RSUConfig, Route, Site, SiteConfig
+from v2i2v.world import Kind, RoadUsers
+
+DT = 0.05
+ROUTES = {"sn": ["SC", "CN"], "we": ["WC", "CE"], "ns": ["NC", "CS"], "en": ["EC", "CN"]}
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory) -> Site:
+    """A 4-arm priority crossroads, one lane and a sidewalk per direction, crosswalks on every
+    arm, left-hand traffic; the centre node lies at (100, 100)."""
+    folder = tmp_path_factory.mktemp("fcfs")
+    nodes = {"C": (0, 0), "N": (0, 100), "S": (0, -100), "E": (100, 0), "W": (-100, 0)}
+    (folder / "x.nod.xml").write_text("<nodes>" + "".join(
+        f'<node id="{n}" x="{x}" y="{y}" type="priority"/>' for n, (x, y) in nodes.items()) + "</nodes>")
+    (folder / "x.edg.xml").write_text("<edges>" + "".join(
+        f'<edge id="{a}{b}" from="{a}" to="{b}" numLanes="1" speed="13.89" priority="{p}" sidewalkWidth="2"/>'
+        for a, b, p in [("N", "C", 1), ("C", "N", 1), ("S", "C", 1), ("C", "S", 1),
+                        ("E", "C", 2), ("C", "E", 2), ("W", "C", 2), ("C", "W", 2)]) + "</edges>")
+    subprocess.run([str(sumo_binary("netconvert")), "--lefthand", "-n", "x.nod.xml", "-e", "x.edg.xml",
+                    "--crossings.guess", "--no-turnarounds", "-o", "x.net.xml", "--no-warnings"],
+                   cwd=folder, check=True, capture_output=True)
+    routes = [Route(r, edges, "straight") for r, edges in ROUTES.items()]
+    return Site(folder, SiteConfig(name="cross", layout="4-arm test crossroads", net="x.net.xml",
+                                   rsu=RSUConfig(position=(100.0, 100.0)), routes=routes))
+
+
+def controller(site: Site, config: FCFSConfig | None = None, signal_state=None) -> FCFSController:
+    ctrl = FCFSController(config)
+    ctrl.reset(ControlContext(site=site, step_length_s=DT, signal_state=signal_state,
+                              cav_routes={r.id: r for r in site.config.routes}))
+    return ctrl
+
+
+def to_stop_line(site: Site, lane: str, metres: float) -> float:
+    """Lane position ``metres`` before the end of ``lane``."""
+    return site.net.getLane(lane).getLength() - metres
+
+
+def snapshot(site: Site, rows: list[dict], time_s: float = 0.0) -> RoadUsers:
+    """Rows of dict(id, lane, pos, speed[, kind, cav, length, xy, heading]) -> RoadUsers;
+    vehicle positions follow from the lane shape."""
+    net = site.net
+    cols = {k: [] for k in ("ids", "kind", "cav", "xy", "heading", "speed", "length", "width", "lane", "pos")}
+    for r in rows:
+        kind = r.get("kind", Kind.CAR)
+        length = r.get("length", 0.5 if kind == Kind.PEDESTRIAN else 4.5)
+        if "xy" in r:
+            xy, heading = r["xy"], r["heading"]
+        else:
+            shape = net.getLane(r["lane"]).getShape()
+            front = np.array(sumolib.geomhelper.positionAtShapeOffset(shape, r["pos"]))
+            ahead = np.array(sumolib.geomhelper.positionAtShapeOffset(shape, r["pos"] + 0.1))
+            d = ahead - front
+            heading = math.atan2(d[1], d[0])
+            xy = front - length / 2 * np.array([math.cos(heading), math.sin(heading)])
+        cols["ids"].append(r["id"])
+        cols["kind"].append(int(kind))
+        cols["cav"].append(r.get("cav", kind == Kind.CAR))
+        cols["xy"].append(xy)
+        cols["heading"].append(heading)
+        cols["speed"].append(r["speed"])
+        cols["length"].append(length)
+        cols["width"].append(0.5 if kind == Kind.PEDESTRIAN else 1.8)
+        cols["lane"].append(r.get("lane", ""))
+        cols["pos"].append(r.get("pos", 0.0))
+    n = len(rows)
+    return RoadUsers(
+        time_s=time_s, ids=tuple(cols["ids"]), kind=np.array(cols["kind"], dtype=int),
+        is_cav=np.array(cols["cav"], dtype=bool), xy=np.array(cols["xy"], dtype=float).reshape(n, 2),
+        heading=np.array(cols["heading"], dtype=float), speed=np.array(cols["speed"], dtype=float),
+        accel=np.zeros(n), length=np.array(cols["length"], dtype=float), width=np.array(cols["width"], dtype=float),
+        lane=tuple(cols["lane"]), lane_pos=np.array(cols["pos"], dtype=float),
+    )
+
+
+def drive(site: Site, ctrl: FCFSController, cavs: dict[str, dict], others: list[dict], seconds: float):
+    """Drive ``cavs`` (id -> dict(route, lane, pos, speed)) along their routes with the
+    controller's commands, point-mass kinematics, ``others`` frozen. Returns each CAV's
+    trace of (time, path distance of the front, speed, accel)."""
+    cm = conflict_map(site)
+    state = {}
+    for vid, c in cavs.items():
+        path = cm.path(ROUTES[c["route"]], c["lane"])
+        state[vid] = dict(path=path, s=path.front_s(c["pos"]), v=c["speed"])
+    trace = {vid: [] for vid in cavs}
+    t = 0.0
+    while t < seconds:
+        rows = []
+        for vid, st in state.items():
+            p = st["path"]
+            j = max(k for k, start in enumerate(p.starts) if start <= st["s"] + 1e-9)
+            rows.append(dict(id=vid, lane=p.lanes[j], pos=(st["s"] - p.starts[j]) / p.scales[j], speed=st["v"]))
+        view = snapshot(site, rows + others, time_s=t)
+        cmds = ctrl.act(view, list(cavs))
+        for vid, st in state.items():
+            a = cmds[vid].accel_mps2
+            trace[vid].append((t, st["s"], st["v"], a))
+            v_new = max(0.0, st["v"] + a * DT)
+            st["s"] += (st["v"] + v_new) / 2 * DT
+            st["v"] = v_new
+        t += DT
+    return {vid: np.array(rows) for vid, rows in trace.items()}
+
+
+def shared_window(ctrl: FCFSController, a: str, b: str):
+    ra = {area: (t0, t1) for area, t0, t1 in ctrl.reservations[a]}
+    rb = {area: (t0, t1) for area, t0, t1 in ctrl.reservations[b]}
+    common = sorted(set(ra) & set(rb))
+    assert common, "the two paths share no conflict area"
+    return [(ra[k], rb[k]) for k in common]
+
+
+# -- reservations ------------------------------------------------------------------------------
+
+
+def test_later_cav_is_slotted_after_the_first_plus_buffer(site):
+    ctrl = controller(site)
+    rows = [dict(id="a", lane="SC_1", pos=to_stop_line(site, "SC_1", 30.0), speed=10.0),
+            dict(id="b", lane="WC_1", pos=to_stop_line(site, "WC_1", 30.0), speed=10.0)]
+    ctrl.cav_routes = None
+    ctrl.ctx.cav_routes = {"a": site.route("sn"), "b": site.route("we")}
+    ctrl.act(snapshot(site, rows[:1], 0.0), ["a"])  # a comes under control first
+    cmds = ctrl.act(snapshot(site, rows, 0.1), ["a", "b"])
+    for (a_in, a_out), (b_in, b_out) in shared_window(ctrl, "a", "b"):
+        assert b_in >= a_out + ctrl.config.buffer_s - 1e-6
+    assert cmds["a"].accel_mps2 > 0.0  # the first goes on, towards the limit
+    assert cmds["b"].accel_mps2 < 0.0  # the second is told to slow down for its slot
+    assert ctrl.slots["b"] > ctrl.slots["a"] + ctrl.config.buffer_s
+
+
+def test_two_cavs_driven_through_keep_their_slots(site):
+    ctrl = controller(site)
+    ctrl.ctx.cav_routes = {"a": site.route("sn"), "b": site.route("we")}
+    cavs = {"a": dict(route="sn", lane="SC_1", pos=to_stop_line(site, "SC_1", 30.0), speed=10.0),
+            "b": dict(route="we", lane="WC_1", pos=to_stop_line(site, "WC_1", 30.5), speed=10.0)}
+    trace = drive(site, ctrl, cavs, [], 8.0)
+    cm = conflict_map(site)
+    (k, _, _), = [x for x in cm.path(ROUTES["sn"], "SC_1").areas
+                  if x[0] in {y[0] for y in cm.path(ROUTES["we"], "WC_1").areas}
+                  and cm.areas[x[0]].kind == "crossing"]
+    span = {vid: next((a, b) for kk, a, b in cm.path(ROUTES[c["route"]], c["lane"]).areas if kk == k)
+            for vid, c in cavs.items()}
+    occupied = {}
+    for vid, tr in trace.items():
+        s_in, s_out = span[vid]
+        inside = tr[(tr[:, 1] > s_in) & (tr[:, 1] - 4.5 < s_out), 0]
+        occupied[vid] = (inside.min(), inside.max())
+    first, second = sorted(occupied, key=lambda v: occupied[v][0])
+    assert occupied[second][0] >= occupied[first][1] + 0.9  # 1 s buffer, one 0.05 s step of slack
+    for tr in trace.values():
+        assert tr[:, 3].min() >= -site.config.cav.emergency_decel_mps2 - 1e-9
+        assert tr[:, 3].max() <= site.config.cav.accel_mps2 + 1e-9
+
+
+def test_free_path_accelerates_toward_the_limit(site):
+    ctrl = controller(site)
+    ctrl.ctx.cav_routes = {"a": site.route("sn")}
+    slow = ctrl.act(snapshot(site, [dict(id="a", lane="SC_1", pos=20.0, speed=5.0)]), ["a"])
+    assert slow["a"].accel_mps2 == pytest.approx(site.config.cav.accel_mps2)
+    at_limit = ctrl.act(snapshot(site, [dict(id="a", lane="SC_1", pos=20.0, speed=13.89)], 0.1), ["a"])
+    assert abs(at_limit["a"].accel_mps2) < 0.05
+
+
+def _crossing_over(site: Site, edge: str):
+    return next(c for c in conflict_map(site).crossings
+                if edge in {e.getID() for e in site.net.getLane(c.lane).getEdge().getCrossingEdges()})
+
+
+def test_pedestrian_on_the_crosswalk_makes_the_cav_stop_before_it(site):
+    ctrl = controller(site)
+    ctrl.ctx.cav_routes = {"a": site.route("sn")}
+    crossing = _crossing_over(site, "SC")
+    middle = crossing.start + crossing.direction * crossing.length_m / 2
+    ped = dict(id="p", kind=Kind.PEDESTRIAN, cav=False, lane=crossing.lane, pos=crossing.length_m / 2,
+               speed=0.0, xy=middle, heading=0.0)
+    cavs = {"a": dict(route="sn", lane="SC_1", pos=to_stop_line(site, "SC_1", 35.0), speed=10.0)}
+    trace = drive(site, ctrl, cavs, [ped], 12.0)["a"]
+    cm = conflict_map(site)
+    s_ped = min(a for k, a, _ in cm.path(ROUTES["sn"], "SC_1").areas
+                if cm.areas[k].lanes[1] == crossing.lane)
+    assert trace[:, 1].max() < s_ped  # never reached the crosswalk
+    assert trace[-1, 2] < 0.05  # and stands before it
+    assert s_ped - trace[-1, 1] < 3.0  # close to it, not far upstream
+    assert trace[:, 3].min() >= -site.config.cav.decel_mps2 - 1e-6  # seen 35 m ahead: comfortable braking
+
+
+def test_walking_pedestrian_is_let_through(site):
+    ctrl = controller(site)
+    ctrl.ctx.cav_routes = {"a": site.route("sn")}
+    crossing = _crossing_over(site, "SC")
+    heading = math.atan2(crossing.direction[1], crossing.direction[0])
+    ped = dict(id="p", kind=Kind.PEDESTRIAN, cav=False, lane=crossing.lane, pos=0.5, speed=1.2,
+               xy=crossing.start + crossing.direction * 0.5, heading=heading)
+    view = snapshot(site, [dict(id="a", lane="SC_1", pos=to_stop_line(site, "SC_1", 8.0), speed=8.0), ped])
+    cmd = ctrl.act(view, ["a"])
+    t_clear = (crossing.length_m - 0.5 + ctrl.config.ped_radius_m) / 1.2
+    assert ctrl.slots["a"] >= t_clear - 1e-6  # waits until the pedestrian has crossed
+    assert cmd["a"].accel_mps2 < 0.0
+
+
+def test_hdv_keeps_priority(site):
+    ctrl = controller(site)
+    ctrl.ctx.cav_routes = {"a": site.route("sn")}
+    rows = [dict(id="a", lane="SC_1", pos=to_stop_line(site, "SC_1", 30.0), speed=10.0),
+            dict(id="h", lane="WC_1", pos=to_stop_line(site, "WC_1", 32.0), speed=10.0, cav=False)]
+    cmd = ctrl.act(snapshot(site, rows), ["a"])
+    assert cmd["a"].accel_mps2 < 0.0
+    # The HDV may turn anywhere from its lane: the CAV waits for it at every shared area.
+    h_arrival = travel_time(32.0 + 4.0, 10.0, 0.0, 13.89)
+    assert ctrl.slots["a"] > h_arrival
+
+
+def test_standing_hdv_before_the_junction_does_not_block(site):
+    ctrl = controller(site)
+    ctrl.ctx.cav_routes = {"a": site.route("sn")}
+    rows = [dict(id="a", lane="SC_1", pos=to_stop_line(site, "SC_1", 30.0), speed=10.0),
+            dict(id="h", lane="WC_1", pos=to_stop_line(site, "WC_1", 1.0), speed=0.0, cav=False)]
+    cmd = ctrl.act(snapshot(site, rows), ["a"])
+    assert cmd["a"].accel_mps2 > 0.0
+
+
+def test_red_light_stops_the_cav_at_the_stop_line(site):
+    ctrl = controller(site, signal_state=lambda lane: "r")
+    ctrl.ctx.cav_routes = {"a": site.route("sn")}
+    cavs = {"a": dict(route="sn", lane="SC_1", pos=to_stop_line(site, "SC_1", 40.0), speed=10.0)}
+    trace = drive(site, ctrl, cavs, [], 15.0)["a"]
+    stop_line = conflict_map(site).path(ROUTES["sn"], "SC_1").entries[0][0]
+    assert trace[:, 1].max() < stop_line
+    assert stop_line - trace[-1, 1] < 3.0 and trace[-1, 2] < 0.05
+
+
+def test_reservations_are_released_when_a_cav_leaves_control(site):
+    ctrl = controller(site)
+    ctrl.ctx.cav_routes = {"a": site.route("sn"), "b": site.route("we")}
+    rows = [dict(id="a", lane="SC_1", pos=to_stop_line(site, "SC_1", 20.0), speed=10.0),
+            dict(id="b", lane="WC_1", pos=to_stop_line(site, "WC_1", 20.0), speed=10.0)]
+    ctrl.act(snapshot(site, rows), ["a", "b"])
+    assert set(ctrl.reservations) == {"a", "b"}
+    ctrl.act(snapshot(site, rows, 0.1), ["b"])
+    assert set(ctrl.reservations) == {"b"} and set(ctrl.arrival) == {"b"}
+
+
+def test_per_decision_cost_is_small(site):
+    ctrl = controller(site)
+    routes = list(ROUTES)
+    lanes = {"sn": "SC_1", "we": "WC_1", "ns": "NC_1", "en": "EC_1"}
+    rows, cavs = [], []
+    rng = np.random.default_rng(0)
+    for i in range(26):
+        r = routes[i % 4]
+        lane = lanes[r]
+        rows.append(dict(id=f"v{i}", lane=lane, pos=to_stop_line(site, lane, 5.0 + 12.0 * (i // 4)),
+                         speed=float(rng.uniform(3, 12)), cav=i < 6))
+        if i < 6:
+            cavs.append(f"v{i}")
+    ctrl.ctx.cav_routes = {f"v{i}": site.route(routes[i % 4]) for i in range(6)}
+    view = snapshot(site, rows)
+    ctrl.act(view, cavs)  # warm the path caches
+    n = 50
+    t0 = time.perf_counter()
+    for k in range(n):
+        ctrl.act(view, cavs)
+    per_call = (time.perf_counter() - t0) / n
+    assert per_call < 0.01  # about 1 ms on a desktop core; loose for shared CI machines
+
+
+# -- kinematics --------------------------------------------------------------------------------
+
+
+def _integrate_to(v, d, T, v_max=13.89, a_max=2.6, b=4.5, dt=DT, t_end=None):
+    """Follow accel_to_arrive each step; return (time the point is reached, speed there)."""
+    s, t = 0.0, 0.0
+    while t < (t_end or T + 20.0):
+        a = max(-9.0, accel_to_arrive(v, d - s, T - t, v_max, a_max, b, dt))
+        v_new = max(0.0, v + a * dt)
+        s_new = s + (v + v_new) / 2 * dt
+        if s_new >= d:
+            frac = (d - s) / max(s_new - s, 1e-9)
+            return t + frac * dt, v + frac * (v_new - v)
+        s, v, t = s_new, v_new, t + dt
+    return math.inf, v
+
+
+@pytest.mark.parametrize("v, d, T", [(10.0, 50.0, 4.5), (10.0, 50.0, 6.0), (10.0, 30.0, 6.0), (5.0, 20.0, 2.0),
+                                     (0.0, 10.0, 6.0), (12.0, 20.0, 10.0)])
+def test_accel_to_arrive_is_never_early_and_not_much_late(v, d, T):
+    t_reach, v_reach = _integrate_to(v, d, T)
+    t_early = travel_time(d, v, 2.6, 13.89)
+    assert t_reach >= min(T, t_early) - 0.06
+    assert t_reach <= max(T, t_early) + 0.35
+    assert v_reach == pytest.approx(arrival_speed(v, d, T, 13.89, 2.6, 4.5), abs=0.5)
+
+
+def test_accel_to_arrive_hurries_when_the_slot_is_already_due():
+    assert accel_to_arrive(5.0, 50.0, 1.0, 13.89, 2.6, 4.5) == pytest.approx(2.6)
+    assert accel_to_arrive(13.89, 50.0, 1.0, 13.89, 2.6, 4.5, dt=DT) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_travel_time_cases():
+    assert travel_time(50.0, 10.0, 0.0, 20.0) == pytest.approx(5.0)
+    # From rest at 2 m/s^2: 25 m in 5 s, reaching 10 m/s; then cruising.
+    assert travel_time(25.0, 0.0, 2.0, 10.0) == pytest.approx(5.0)
+    assert travel_time(35.0, 0.0, 2.0, 10.0) == pytest.approx(6.0)
+    assert travel_time(10.0, 0.0, 0.0, 10.0) == math.inf
+    assert travel_time(-1.0, 3.0, 1.0, 10.0) == 0.0
+    vec = travel_time(np.array([25.0, 35.0]), np.zeros(2), 2.0, 10.0)
+    assert np.allclose(vec, [5.0, 6.0])
+
+
+def test_stopping_helpers():
+    assert stopping_distance(10.0, 5.0) == pytest.approx(10.0)
+    assert stopping_distance(10.0, 5.0, reaction_s=1.0) == pytest.approx(20.0)
+    assert accel_to_stop(10.0, 20.0, 9.0) == pytest.approx(-2.5)
+    assert accel_to_stop(10.0, 2.0, 9.0) == pytest.approx(-9.0)
+    assert accel_to_stop(0.0, 5.0, 9.0) == 0.0
+
+
+def test_idm_free_road_and_following():
+    p = IDMParams(a_max=2.0, b_comf=3.0, min_gap_m=2.0, time_headway_s=1.0)
+    assert idm_accel(0.0, 10.0, math.inf, 0.0, p) == pytest.approx(2.0)
+    assert idm_accel(10.0, 10.0, math.inf, 0.0, p) == pytest.approx(0.0)
+    # At the desired gap s* = s0 + vT behind an equally fast leader it brakes by a_max (plus the free term).
+    assert idm_accel(5.0, 10.0, 7.0, 0.0, p) == pytest.approx(2.0 * (1 - 0.5 ** 4 - 1.0))
+    assert idm_accel(5.0, 10.0, 2.0, 5.0, p) < -5.0  # closing fast on a near leader
+    assert np.allclose(idm_accel(np.array([0.0, 10.0]), 10.0, np.array([np.inf, np.inf]), 0.0, p), [2.0, 0.0])
+
+
+# -- a short real run ----------------------------------------------------------------------------
+
+
+def _run_pair(site: Site, tmp_path: Path, use_controller: bool):
+    rou = tmp_path / ("ctl.rou.xml" if use_controller else "keep.rou.xml")
+    rou.write_text(
+        '<routes><vType id="cav" length="4.5" width="1.8" accel="2.6" decel="4.5" emergencyDecel="9" '
+        'maxSpeed="20" sigma="0"/>'
+        '<route id="sn" edges="SC CN"/><route id="we" edges="WC CE"/>'
+        '<vehicle id="a" type="cav" route="sn" depart="0" departSpeed="10" departPos="50"/>'
+        '<vehicle id="b" type="cav" route="we" depart="0" departSpeed="10" departPos="50"/></routes>')
+    ctrl = controller(site)
+    ctrl.ctx.cav_routes = {"a": site.route("sn"), "b": site.route("we")}
+    collisions, arrived = [], set()
+    with Simulation(SimulationConfig(step_length_s=DT)) as sim:
+        sim.start(site.net_file, [rou])
+        api = sim.api
+        sim.step()
+        for vid in api.vehicle.getIDList():
+            api.vehicle.setSpeedMode(vid, 32)
+            api.vehicle.setLaneChangeMode(vid, 0)
+        for _ in range(600):
+            users = sim.road_users()
+            live = [v for v in users.ids if v in ("a", "b")]
+            if not live:
+                break
+            cmds = ctrl.act(users, live)
+            for vid in live:
+                api.vehicle.setAcceleration(vid, cmds[vid].accel_mps2 if use_controller else 0.0, DT)
+            sim.step()
+            collisions += sim.collisions()
+            arrived |= set(api.simulation.getArrivedIDList())
+    return collisions, arrived
+
+
+def test_sumo_crossing_pair_collides_without_and_passes_with_the_controller(site, tmp_path):
+    collisions, _ = _run_pair(site, tmp_path, use_controller=False)
+    assert collisions, "the scenario should be a collision course at constant speed"
+    collisions, arrived = _run_pair(site, tmp_path, use_controller=True)
+    assert collisions == []
+    assert arrived == {"a", "b"}

@@ -1,0 +1,794 @@
+"""``autoware`` and ``coop-perception``: each CAV drives itself from what it perceives.
+
+:class:`OnboardPlanner` is what a CAV's onboard autonomy stack does alone, in the
+manner of Autoware's behaviour planner: it sees only its detections (its own
+LiDAR's, or those plus the RSU's broadcast for ``coop-perception``) and knows
+only its own route. Each decision it takes the most restrictive of
+
+- IDM car-following on the perceived leader on its path (its route's lanes ahead,
+  internal lanes included), a virtual standing obstacle at each point it must
+  stop at, and a gentle slowdown for a lower speed limit ahead;
+- gap acceptance at every conflict area of its path against each perceived
+  vehicle whose possible paths (all connections of its lane: the CAV does not
+  know other routes) share it: arrival and exit predicted at constant speed, the
+  CAV goes first only if the foe arrives at least the critical gap after it and
+  after it has left, lets the foe pass first if the foe leaves before it arrives,
+  and stops before the area otherwise. Priority follows the junction's right of
+  way (SUMO's response matrix, and the signal): with priority it does not yield
+  to a foe that can still stop for it, only to one already in the junction or
+  too close and fast to stop;
+- a stop for a pedestrian on, or within reach of and walking onto, a crosswalk of
+  its path whose occupancy overlaps its own (it does not stop for one it cannot
+  see: that is the point of the baseline);
+- red lights (and yellow ones it can stop for comfortably) and full stops at stop
+  signs (tokushima's minor road);
+- mandatory lane changes where its lane has no connection onward (hyogo's
+  acceleration lane, fukuoka's lane drop), made when the target lane's perceived
+  gaps are safe (MOBIL's safety criterion), with a stop before the lane's end
+  while they are not.
+
+SUMO's own checks are off for these CAVs (speed mode 32, lane-change mode 0), so
+a foe the planner does not see is a foe it can hit.
+
+Left-hand traffic: a left turn is the short turn into the near lane, a right turn
+crosses the opposing traffic. The critical gaps below are the Highway Capacity
+Manual's for right-hand traffic with left and right swapped.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable, ClassVar, Sequence
+
+import numpy as np
+import shapely
+
+from v2i2v.controllers.base import Command, Controller
+from v2i2v.controllers.kinematics import IDMParams, stopping_distance, travel_time
+from v2i2v.sites.conflicts import ConflictMap, LanePath, conflict_map
+from v2i2v.sites.site import Route, Site
+from v2i2v.world import Kind, RoadUsers
+
+ONBOARD_SPEED_MODE = 32
+"""SUMO speed mode of a CAV its onboard planner drives: every safety check off."""
+ONBOARD_LANE_CHANGE_MODE = 0
+"""SUMO lane-change mode of a CAV its onboard planner drives: no lane change of SUMO's own."""
+
+_RED = frozenset("ru")
+_YELLOW = frozenset("yY")
+_STANDSTILL_MPS = 0.1  # slower than this the CAV is stopped [m/s]
+
+
+def _idm(v: float, v0: float, gap: float, dv: float, p: IDMParams) -> float:
+    """:func:`~v2i2v.controllers.kinematics.idm_accel` for plain floats (no numpy: the planner
+    calls it a few times per CAV and decision, where numpy's overhead would dominate)."""
+    free = 1.0 - (max(v, 0.0) / max(v0, 1e-9)) ** p.delta
+    if gap == math.inf:
+        return p.a_max * free
+    s_star = p.min_gap_m + max(0.0, v * p.time_headway_s + v * dv / (2.0 * math.sqrt(p.a_max * p.b_comf)))
+    return p.a_max * (free - (s_star / max(gap, 1e-3)) ** 2)
+
+
+@dataclass(frozen=True)
+class AutowareParams:
+    """Settings of the onboard planner, with where each default comes from.
+
+    IDM: Treiber, Hennecke & Helbing (2000), "Congested traffic states in empirical
+    observations and microscopic simulations", Phys. Rev. E 62: s0 = 2 m, T = 1.6 s
+    (1.5 s here), delta = 4; Treiber & Kesting, "Traffic Flow Dynamics" (2013),
+    table 11.2 (city traffic: a = 1.0, b = 1.5; typical ranges a 0.8-2.5, b 1-3 m/s^2).
+
+    Critical and follow-up headways: Highway Capacity Manual (6th ed., 2016), exhibit
+    20-11, two-way stop-controlled intersections, passenger cars, two-lane major road:
+    major-road left turn 4.1 s / 2.2 s; minor-road right turn 6.2 / 3.3; minor-road
+    through 6.5 / 4.0; minor-road left turn 7.1 / 3.5. In left-hand traffic the
+    roles of left and right swap: a major-road *right* turn crosses the opposing
+    stream (4.1 s), a minor-road *left* turn joins the near lane (6.2 s), a
+    minor-road *right* turn crosses both streams (7.1 s).
+
+    Time margins, stop margins and creep speed: Autoware Universe behaviour velocity
+    planner defaults (autoware_launch, ``intersection.param.yaml``: creep velocity
+    1.388 m/s, stuck-vehicle speed 0.833 m/s; ``stop_line.param.yaml``: stop margin
+    0.5 m, stop duration 1.0 s; ``crosswalk.param.yaml``: stop 1.0 m before the
+    crosswalk at the least, pedestrians slower than 0.28 m/s are standing, crosswalk
+    attention range 1 m (2 m here, the RSU's reach)).
+
+    Lane changes: MOBIL's safety criterion, b_safe = 4 m/s^2 (Kesting, Treiber &
+    Helbing 2007, "General lane-changing model MOBIL for car-following models",
+    Transp. Res. Rec. 1999).
+    """
+
+    # car-following (IDM)
+    max_accel_mps2: float = 1.5  # IDM maximum acceleration a (capped by the vehicle's) [m/s^2]
+    comfort_decel_mps2: float = 2.5  # IDM comfortable deceleration b [m/s^2]
+    time_headway_s: float = 1.5  # IDM desired time gap T [s]
+    min_gap_m: float = 2.0  # IDM standstill gap s0 [m]
+    accel_exponent: float = 4.0  # IDM free-road exponent delta [-]
+    lookahead_m: float = 150.0  # leaders, stop lines and conflict areas further along the path are ignored [m]
+    speed_limit_decel_mps2: float = 1.0  # braking for a lower speed limit ahead starts when it needs this much [m/s^2]
+    # gap acceptance (HCM exhibit 20-11, left-hand traffic)
+    critical_gap_major_turn_s: float = 4.1  # major-road right turn across the opposing stream [s]
+    critical_gap_minor_near_turn_s: float = 6.2  # minor-road left turn into the near lane [s]
+    critical_gap_minor_through_s: float = 6.5  # minor-road crossing of the major road [s]
+    critical_gap_minor_far_turn_s: float = 7.1  # minor-road right turn across both streams [s]
+    follow_up_major_turn_s: float = 2.2  # follow-up headway of the same movements, the impatient CAV's floor [s]
+    follow_up_minor_near_turn_s: float = 3.3  # [s]
+    follow_up_minor_through_s: float = 4.0  # [s]
+    follow_up_minor_far_turn_s: float = 3.5  # [s]
+    pass_margin_s: float = 1.0  # time kept between one road user leaving a conflict area and the other entering it [s]
+    foe_standstill_mps: float = 0.5  # a foe slower than this outside the area is waiting: it is not predicted to come [m/s]
+    foe_exit_speed_mps: float = 1.0  # slowest speed assumed for a foe inside an area to leave it [m/s]
+    foe_commit_decel_mps2: float = 4.0  # a foe that would need more than this to stop before its stop line is committed [m/s^2]
+    max_plan_decel_mps2: float = 4.5  # hardest braking the CAV plans to stop for a vehicle conflict (else it goes on) [m/s^2]
+    stop_margin_m: float = 0.5  # distance kept before a stop line or a conflict area [m]
+    stop_sign_reach_m: float = 3.0  # a stop this close to a stop line counts as the stop sign's stop [m]
+    stop_duration_s: float = 1.0  # how long the CAV stands at a stop sign before it may go [s]
+    patience_s: float = 10.0  # after waiting this long at a conflict the critical gap drops to the follow-up headway [s]
+    deadlock_s: float = 20.0  # after waiting this long with nobody in the conflict area it creeps in [s]
+    creep_speed_mps: float = 1.388  # speed of that creep [m/s]
+    # pedestrians
+    ped_reach_m: float = 2.0  # a pedestrian this close to a crosswalk and walking onto it is crossing [m]
+    ped_radius_m: float = 0.5  # a pedestrian's extent along the crosswalk [m]
+    ped_min_speed_mps: float = 0.5  # slowest walking speed assumed for a walking pedestrian [m/s]
+    ped_standing_mps: float = 0.28  # slower than this a pedestrian on a crosswalk may go either way [m/s]
+    ped_stop_buffer_m: float = 1.0  # distance kept before a crosswalk it stops for [m]
+    ped_pass_margin_s: float = 1.5  # time kept between the CAV and a pedestrian at a crosswalk area [s]
+    ped_horizon_s: float = 30.0  # a standing pedestrian holds its crosswalk this long ahead [s]
+    # signals
+    yellow_decel_mps2: float = 2.5  # at yellow it stops if it can with this deceleration or less [m/s^2]
+    # lane changes (MOBIL safety)
+    lc_safe_decel_mps2: float = 4.0  # neither the CAV nor its new follower may need to brake harder [m/s^2]
+    lc_min_gap_m: float = 2.0  # bumper gaps to the new leader and follower at least [m]
+    lc_end_margin_m: float = 1.0  # it stops this far before the end of a lane it must leave [m]
+    lc_lookback_m: float = 80.0  # followers in the target lane are looked for this far back [m]
+    lc_duration_s: float = 3.0  # a lane change takes this long (a 3.25 m lane at SUMO's 1 m/s lateral speed) [s]
+    # leaders off the path's lanes (a car half in its lane, one on a diverging internal lane)
+    overlap_margin_m: float = 0.2  # footprints this close side by side overlap [m]
+    aligned_rad: float = 0.785  # a vehicle heading within this of the path is a leader, not a crossing foe [rad]
+
+
+@dataclass
+class _Memory:
+    """What one CAV's planner remembers between decisions."""
+
+    stop_signs: dict[str, float] = field(default_factory=dict)  # stop-sign entry -> time it stood there [s]
+    wait_since: float | None = None  # when it came to a stop for a vehicle conflict [s]
+    lc_target: str | None = None  # the lane it is changing to
+
+
+@dataclass(frozen=True)
+class _Shared:
+    """A conflict area the ego's path shares with one possible path of a foe."""
+
+    area: int
+    ego_in: float  # along the ego's path [m]
+    ego_out: float
+    foe_in: float  # along the foe's path [m]
+    foe_out: float
+    ego_yields: bool  # the junction's right of way makes the ego's movement yield to the foe's
+    ego_movement: str  # first internal lane of the ego's movement
+    foe_movement: str
+    ego_entry: float  # stop line of the ego's movement along its path (-inf if it starts inside) [m]
+    foe_entry: float  # the foe's [m]
+
+
+@dataclass(frozen=True)
+class _PedArea:
+    """A crosswalk area on the ego's path."""
+
+    area: int
+    crossing: int  # index into ConflictMap.crossings
+    ego_in: float  # [m]
+    ego_out: float
+    c_in: float  # along the crosswalk [m]
+    c_out: float
+
+
+@dataclass(frozen=True)
+class _PathLine:
+    """A path's centreline as segments, for projecting points on it."""
+
+    a: np.ndarray  # (m, 2) segment starts [m]
+    d: np.ndarray  # (m, 2) segment vectors [m]
+    length: np.ndarray  # (m,) [m]
+    s0: np.ndarray  # (m,) path distance of each segment's start [m]
+    angle: np.ndarray  # (m,) heading of each segment [rad]
+
+
+@dataclass(frozen=True)
+class _Scene:
+    """A view's columns as Python lists (scalar math on them is cheaper than numpy on a few rows)."""
+
+    speed: list[float]
+    length: list[float]
+    width: list[float]
+    heading: list[float]
+    x: list[float]
+    y: list[float]
+    lane: tuple[str, ...]
+    occupancy: dict[str, list[tuple[float, int]]]  # lane -> (front's lane position [m], row) of each vehicle
+    peds: list[int]  # rows of pedestrians
+
+
+@dataclass(frozen=True)
+class _EgoPath:
+    """Everything the planner derives from one (route, lane), computed once."""
+
+    path: LanePath
+    lanes: frozenset[str]
+    entries: tuple[tuple[float, str, bool], ...]  # (stop line [m], first internal lane, stop sign)
+    ped_areas: tuple[_PedArea, ...]
+    lane_change: tuple[str, int, float] | None  # (target lane, direction, end of the current lane [m])
+    line: _PathLine
+    edge: str  # edge of the first lane
+
+
+class OnboardPlanner:
+    """One CAV's onboard autonomy stack; a single instance serves every CAV (memory is per id)."""
+
+    def __init__(self, site: Site, step_length_s: float, params: AutowareParams | None = None,
+                 signal_state: Callable[[str], str] | None = None) -> None:
+        self.site = site
+        self.params = p = params or AutowareParams()
+        self.step_length_s = step_length_s
+        self.signal_state = signal_state
+        cav = site.config.cav
+        self.idm = IDMParams(a_max=min(p.max_accel_mps2, cav.accel_mps2), b_comf=p.comfort_decel_mps2,
+                             min_gap_m=p.min_gap_m, time_headway_s=p.time_headway_s, delta=p.accel_exponent)
+        self.a_max = self.idm.a_max
+        self.b_plan = min(p.max_plan_decel_mps2, cav.emergency_decel_mps2)
+        self.b_emergency = cav.emergency_decel_mps2
+        self.v_cap = cav.max_speed_mps
+        self.map: ConflictMap = conflict_map(site)
+        self._memory: dict[str, _Memory] = {}
+        self._ego_paths: dict[tuple[str, str], _EgoPath | None] = {}
+        self._foes: dict[tuple[int, str], tuple[tuple[LanePath, tuple[_Shared, ...]], ...]] = {}
+        self._upstream: dict[str, tuple[tuple[str, float], ...]] = {}
+        self._signals: dict[str, str] = {}
+        self._signals_at = math.nan
+        self._truth_index: tuple[int, dict[str, int]] = (0, {})
+        self._crossing_of = {c.lane: i for i, c in enumerate(self.map.crossings)}
+        self._crossing_geom = [(float(c.start[0]), float(c.start[1]), float(c.direction[0]), float(c.direction[1]),
+                                c.length_m, c.width_m) for c in self.map.crossings]
+        self._build_movement_rules()
+
+    # -- static junction knowledge ------------------------------------------------------------
+
+    def _build_movement_rules(self) -> None:
+        """Right of way (SUMO's response matrix), stop signs and critical gaps per movement."""
+        p = self.params
+        self._prohibits: dict[str, str] = {}  # movement -> its response bits
+        self._stop_sign: set[str] = set()
+        self._gap: dict[str, tuple[float, float]] = {}  # movement -> (critical gap, follow-up) [s]
+        net = self.map.net
+        for mv in self.map.movements.values():
+            if mv.is_crossing:
+                continue
+            node = net.getNode(mv.junction)
+            self._prohibits[mv.id] = node._prohibits.get(mv.link_index, "")
+            conn = next((c for c in node.getConnections() if c.getViaLaneID() == mv.id), None)
+            state = conn.getState() if conn is not None else ""
+            direction = conn.getDirection() if conn is not None else "s"
+            if state == "s":
+                self._stop_sign.add(mv.id)
+            incoming = [e.getPriority() for e in node.getIncoming() if e.getFunction() == ""]
+            major = net.getLane(mv.from_lane).getEdge().getPriority() >= max(incoming, default=0)
+            if major:
+                gap = (p.critical_gap_major_turn_s, p.follow_up_major_turn_s)
+            elif direction in ("l", "L"):
+                gap = (p.critical_gap_minor_near_turn_s, p.follow_up_minor_near_turn_s)
+            elif direction == "s":
+                gap = (p.critical_gap_minor_through_s, p.follow_up_minor_through_s)
+            else:
+                gap = (p.critical_gap_minor_far_turn_s, p.follow_up_minor_far_turn_s)
+            self._gap[mv.id] = gap
+
+    def _yields(self, ego_mv: str, foe_mv: str) -> bool:
+        """Whether the junction's right of way makes movement ``ego_mv`` yield to ``foe_mv``."""
+        bits = self._prohibits.get(ego_mv, "")
+        foe = self.map.movements.get(foe_mv)
+        if not bits or foe is None:
+            return False
+        j = foe.link_index
+        return 0 <= j < len(bits) and bits[-(j + 1)] == "1"
+
+    def _ego_path(self, route: Route, lane: str) -> _EgoPath | None:
+        key = (route.id, lane)
+        if key in self._ego_paths:
+            return self._ego_paths[key]
+        path = self.map.path(route.edges, lane)
+        ego = None
+        if path is not None:
+            entries = tuple((s, mv, mv in self._stop_sign) for s, mv in path.entries)
+            peds = []
+            for k, s_in, s_out in path.areas:
+                area = self.map.areas[k]
+                if area.kind != "pedestrian" or area.lanes[1] not in self._crossing_of:
+                    continue
+                ci = self._crossing_of[area.lanes[1]]
+                span = next(((a, b) for kk, a, b in self.map.crossings[ci].areas if kk == k), None)
+                if span is not None:
+                    peds.append(_PedArea(k, ci, s_in, s_out, span[0], span[1]))
+            ego = _EgoPath(path, frozenset(path.lanes), entries, tuple(peds), self._lane_change_of(path),
+                           self._line_of(path), lane.rpartition("_")[0])
+        self._ego_paths[key] = ego
+        return ego
+
+    def _line_of(self, path: LanePath) -> _PathLine:
+        a, d, s0 = [], [], []
+        for lane_id, start in zip(path.lanes, path.starts):
+            pts = np.asarray([q[:2] for q in self.map._lane(lane_id).getShape()], dtype=float)
+            seg = np.diff(pts, axis=0)
+            ln = np.hypot(seg[:, 0], seg[:, 1])
+            keep = ln > 1e-6
+            cum = np.concatenate([[0.0], np.cumsum(ln)])[:-1]
+            a.append(pts[:-1][keep])
+            d.append(seg[keep])
+            s0.append(start + cum[keep])
+        a_, d_ = np.concatenate(a), np.concatenate(d)
+        length = np.hypot(d_[:, 0], d_[:, 1])
+        return _PathLine(a_, d_, length, np.concatenate(s0), np.arctan2(d_[:, 1], d_[:, 0]))
+
+    def _lane_change_of(self, path: LanePath) -> tuple[str, int, float] | None:
+        """The lane change the path needs on its first lane: the next movement starts from another lane."""
+        if len(path.lanes) < 2 or path.lanes[0].startswith(":"):
+            return None
+        hit = self.map.movement_of(path.lanes[1])
+        if hit is None:
+            return None
+        from_lane, here = hit[0].from_lane, path.lanes[0]
+        edge, _, idx = here.rpartition("_")
+        t_edge, _, t_idx = from_lane.rpartition("_")
+        if from_lane == here or t_edge != edge:
+            return None
+        return from_lane, (1 if int(t_idx) > int(idx) else -1), path.starts[1]
+
+    def _foe_paths(self, ego: LanePath, lane: str) -> tuple[tuple[LanePath, tuple[_Shared, ...]], ...]:
+        """The possible paths of a vehicle on ``lane`` that share conflict areas with ``ego``, with those areas."""
+        key = (id(ego), lane)
+        hit = self._foes.get(key)
+        if hit is None:
+            hit = self._foes[key] = tuple((fp, sh) for fp in self.map.lane_paths(lane)
+                                          if (sh := self._shared_areas(ego, fp)))
+        return hit
+
+    def _shared_areas(self, ego: LanePath, foe: LanePath) -> tuple[_Shared, ...]:
+        foe_span = {k: (a, b) for k, a, b in foe.areas}
+        ego_entries = {mv: s for s, mv in ego.entries}
+        foe_entries = {mv: s for s, mv in foe.entries}
+        ego_lanes, out = set(ego.lanes), []
+        for k, e_in, e_out in ego.areas:
+            area = self.map.areas[k]
+            if k not in foe_span or area.kind == "pedestrian":
+                continue
+            a, b = area.lanes
+            ego_mv, foe_mv = (a, b) if self._on(a, ego_lanes) else (b, a)
+            if ego_mv == foe_mv:  # the same movement: car-following, not a conflict
+                continue
+            f_in, f_out = foe_span[k]
+            out.append(_Shared(k, e_in, e_out, f_in, f_out, self._yields(ego_mv, foe_mv), ego_mv, foe_mv,
+                               ego_entries.get(ego_mv, -math.inf), foe_entries.get(foe_mv, -math.inf)))
+        return tuple(out)
+
+    def _on(self, movement: str, lanes: set[str]) -> bool:
+        mv = self.map.movements.get(movement)
+        return mv is not None and any(lane in lanes for lane in mv.lanes)
+
+    def _upstream_of(self, lane: str) -> tuple[tuple[str, float], ...]:
+        """(lane, distance from its start to ``lane``'s start [m, SUMO lengths]) of the lanes leading into it."""
+        if lane in self._upstream:
+            return self._upstream[lane]
+        net, out = self.map.net, []
+        for mv in self.map.movements.values():
+            if mv.is_crossing or mv.to_lane != lane:
+                continue
+            chain = [net.getLane(x).getLength() for x in mv.lanes]
+            total, before = sum(chain), 0.0
+            for lane_id, length in zip(mv.lanes, chain):
+                out.append((lane_id, total - before))
+                before += length
+            out.append((mv.from_lane, total + net.getLane(mv.from_lane).getLength()))
+        self._upstream[lane] = tuple(out)
+        return self._upstream[lane]
+
+    # -- per decision ---------------------------------------------------------------------------
+
+    def forget(self, vid: str) -> None:
+        """Drop a CAV's memory (it left the network, or someone else drives it now)."""
+        self._memory.pop(vid, None)
+
+    def _signal(self, lane: str, now: float) -> str:
+        if self.signal_state is None:
+            return "O"
+        if now != self._signals_at:
+            self._signals.clear()
+            self._signals_at = now
+        state = self._signals.get(lane)
+        if state is None:
+            state = self._signals[lane] = self.signal_state(lane)
+        return state
+
+    def _row(self, truth: RoadUsers, vid: str) -> int | None:
+        if self._truth_index[0] != id(truth):
+            self._truth_index = (id(truth), truth.index())
+        return self._truth_index[1].get(vid)
+
+    def plan(self, ego_id: str, truth: RoadUsers, view: RoadUsers, route: Route) -> Command:
+        """The command of CAV ``ego_id``: its own state from ``truth``, every other road user from ``view``."""
+        p, idm = self.params, self.idm
+        now = float(truth.time_s)
+        i = self._row(truth, ego_id)
+        if i is None:
+            return Command(-idm.b_comf)
+        mem = self._memory.setdefault(ego_id, _Memory())
+        v = float(truth.speed[i])
+        length = float(truth.length[i])
+        lane = truth.lane[i] if truth.lane else ""
+        lane_pos = float(truth.lane_pos[i])
+        ego = self._ego_path(route, lane) if lane else None
+        scene = _scene(view, ego_id)
+        if ego is None:  # off its route's lanes: follow its lane at a safe speed
+            gap, v_lead = self._lane_leader(scene, lane, lane_pos)
+            a = _idm(v, self.v_cap, gap, v - v_lead, idm)
+            return Command(float(min(self.a_max, max(-self.b_emergency, a))))
+        path = ego.path
+        s_f = path.front_s(lane_pos)
+        v0 = min(self.v_cap, path.speeds[0])
+
+        a = _idm(v, v0, math.inf, 0.0, idm)
+        a = min(a, self._speed_limits(path, s_f, v))
+        gap, v_lead = self._leader(ego, s_f, float(truth.width[i]), scene)
+        if gap < math.inf:
+            a = min(a, _idm(v, v0, gap, v - v_lead, idm))
+        stops: list[float] = []  # distances from the front at which it must stand [m]
+        self._signals_and_signs(ego, s_f, v, now, mem, stops)
+        lc = 0
+        if ego.lane_change is not None:
+            lc, a_lc = self._lane_change(ego, s_f, v, length, v0, scene, lane_pos, mem)
+            a = min(a, a_lc)
+        else:
+            mem.lc_target = None
+        a = min(a, self._pedestrians(ego, s_f, v, length, v0, scene, now, stops))
+        creep = self._conflicts(ego, s_f, v, length, v0, scene, now, mem, stops)
+        for d in stops:
+            a = min(a, self._stop_accel(v, v0, d))
+        if creep:
+            a = min(a, _idm(v, p.creep_speed_mps, math.inf, 0.0, idm))
+        return Command(float(min(self.a_max, max(-self.b_emergency, a))), lc)
+
+    def _speed_limits(self, path: LanePath, s_f: float, v: float) -> float:
+        """Braking for a slower lane ahead, once it needs ``speed_limit_decel_mps2``."""
+        a = math.inf
+        p = self.params
+        for start, speed in zip(path.starts[1:], path.speeds[1:]):
+            d = start - s_f
+            if d > p.lookahead_m:
+                break
+            if speed < v and d > 0.0:
+                need = (speed * speed - v * v) / (2.0 * d)
+                if need < -p.speed_limit_decel_mps2:
+                    a = min(a, need)
+        return a
+
+    def _lane_leader(self, scene: _Scene, lane: str, lane_pos: float) -> tuple[float, float]:
+        best, speed = math.inf, 0.0
+        for pos, r in scene.occupancy.get(lane, ()):
+            if pos > lane_pos and pos - scene.length[r] - lane_pos < best:
+                best, speed = pos - scene.length[r] - lane_pos, scene.speed[r]
+        return best, speed
+
+    def _leader(self, ego: _EgoPath, s_f: float, width: float, scene: _Scene) -> tuple[float, float]:
+        """(bumper gap [m], speed along the path [m/s]) of the nearest perceived vehicle ahead on the
+        path: on its lanes, or off them with a footprint overlapping the path and a heading along it
+        (a car changing into its lane, one on a diverging internal lane just ahead); (inf, 0) if none."""
+        path, p = ego.path, self.params
+        best, speed = math.inf, 0.0
+        occupancy = scene.occupancy
+        for j, lane in enumerate(path.lanes):
+            base = path.starts[j] - s_f
+            if base > p.lookahead_m or base > best:
+                break
+            for pos, r in occupancy.get(lane, ()):
+                ahead = base + pos * path.scales[j]
+                if ahead > 0.0 and ahead - scene.length[r] < best:
+                    best, speed = ahead - scene.length[r], scene.speed[r]
+        # Off the path's lanes: vehicles beside it on its edge, or on internal lanes.
+        rows = [r for lane, items in occupancy.items() if lane not in ego.lanes
+                and (lane[0] == ":" or lane.rpartition("_")[0] == ego.edge) for _, r in items]
+        if not rows:
+            return best, speed
+        line = ego.line
+        xy = np.array([(scene.x[r], scene.y[r]) for r in rows])  # (c, 2)
+        rel = xy[:, None, :] - line.a[None]  # (c, m, 2)
+        t = np.clip((rel * line.d[None]).sum(-1) / line.length ** 2, 0.0, 1.0)  # (c, m)
+        off = rel - t[..., None] * line.d[None]
+        dist = np.hypot(off[..., 0], off[..., 1])
+        seg = dist.argmin(axis=1)  # (c,)
+        c = np.arange(len(rows))
+        s_proj = line.s0[seg] + t[c, seg] * line.length[seg]
+        lat = dist[c, seg]
+        for k, r in enumerate(rows):
+            ahead = float(s_proj[k]) - s_f
+            if ahead <= 0.0:
+                continue
+            turn = (scene.heading[r] - float(line.angle[seg[k]]) + math.pi) % (2 * math.pi) - math.pi
+            if abs(turn) > p.aligned_rad:
+                continue
+            if float(lat[k]) > (scene.width[r] + width) / 2.0 + p.overlap_margin_m:
+                continue
+            gap = ahead - scene.length[r] / 2.0
+            if gap < best:
+                best, speed = gap, scene.speed[r] * math.cos(turn)
+        return best, speed
+
+    def _stop_accel(self, v: float, v0: float, d: float) -> float:
+        """IDM behind a standing obstacle placed so that the front stops ``d`` [m] ahead; the last
+        metre at the constant deceleration that stops there (IDM only creeps up to the point)."""
+        a = _idm(v, max(v0, 0.1), max(d, 0.0) + self.idm.min_gap_m, v, self.idm)
+        if d < 1.0 and v > 0.0:
+            a = min(a, -v * v / (2.0 * max(d, 0.05)))
+        return a
+
+    def _signals_and_signs(self, ego: _EgoPath, s_f: float, v: float, now: float, mem: _Memory,
+                           stops: list[float]) -> None:
+        p = self.params
+        for s_e, movement, stop_sign in ego.entries:
+            if s_e - s_f <= 0.0:
+                continue
+            d = s_e - s_f - p.stop_margin_m
+            if d > p.lookahead_m:
+                break
+            state = self._signal(movement, now)
+            if state in _RED and stopping_distance(v, self.b_emergency) < d + p.stop_margin_m:
+                stops.append(d)
+                return
+            if state in _YELLOW and stopping_distance(v, p.yellow_decel_mps2) < d + p.stop_margin_m:
+                stops.append(d)
+                return
+            if stop_sign:
+                since = mem.stop_signs.get(movement)
+                if since is None and v < _STANDSTILL_MPS and d <= p.stop_sign_reach_m:
+                    mem.stop_signs[movement] = since = now
+                if since is None or now - since < p.stop_duration_s - 1e-9:
+                    stops.append(d)
+                    return
+
+    def _lane_change(self, ego: _EgoPath, s_f: float, v: float, length: float, v0: float, scene: _Scene,
+                     lane_pos: float, mem: _Memory) -> tuple[int, float]:
+        """(direction to change now or 0, acceleration bound) for the lane change the path needs.
+
+        It starts only into safe gaps (MOBIL's criterion for itself and its new follower) with
+        room to finish before the lane ends; once started it goes through with it, following
+        the new leader; until then it keeps ready to stop before the lane's end.
+        """
+        p, idm = self.params, self.idm
+        target, direction, end_s = ego.lane_change
+        lead_gap, lead_v, lag_gap, lag_v = math.inf, 0.0, math.inf, 0.0
+        front, rear = lane_pos, lane_pos - length
+        occupancy = scene.occupancy
+        candidates = list(occupancy.get(target, ()))
+        for up, dist in self._upstream_of(target):
+            candidates += [(pos - dist, r) for pos, r in occupancy.get(up, ()) if pos - dist > -p.lc_lookback_m]
+        for pos, r in candidates:
+            l_r = scene.length[r]
+            if pos - l_r / 2.0 >= front - length / 2.0:  # its centre ahead of the ego's: the new leader
+                if pos - l_r - front < lead_gap:
+                    lead_gap, lead_v = pos - l_r - front, scene.speed[r]
+            elif rear - pos < lag_gap:
+                lag_gap, lag_v = rear - pos, scene.speed[r]
+        a_lead = _idm(v, v0, lead_gap, v - lead_v, idm) if lead_gap < math.inf else math.inf
+        if mem.lc_target == target:  # under way: go through with it
+            return direction, a_lead
+        b_safe = p.lc_safe_decel_mps2
+        safe = lead_gap >= p.lc_min_gap_m and lag_gap >= p.lc_min_gap_m and a_lead >= -b_safe
+        if safe and lag_gap < math.inf:
+            safe = _idm(lag_v, max(lag_v, v0), lag_gap, lag_v - v, idm) >= -b_safe
+        to_end = end_s - s_f - p.lc_end_margin_m
+        if safe and (v * p.lc_duration_s <= to_end or v < _STANDSTILL_MPS):
+            mem.lc_target = target
+            return direction, a_lead
+        return 0, self._stop_accel(v, v0, to_end)
+
+    # -- pedestrians ----------------------------------------------------------------------------
+
+    def _pedestrians(self, ego: _EgoPath, s_f: float, v: float, length: float, v0: float, scene: _Scene,
+                     now: float, stops: list[float]) -> float:
+        """Stop before a crosswalk area whose perceived pedestrian occupancy overlaps the ego's."""
+        p = self.params
+        if not scene.peds or not ego.ped_areas:
+            return math.inf
+        r, reach = p.ped_radius_m, p.ped_reach_m
+        for pa in ego.ped_areas:
+            d_in, d_out = pa.ego_in - s_f, pa.ego_out - s_f + length
+            if d_out <= 0.0 or d_in <= 0.0:
+                continue  # passed, or already on it: stopping there helps nobody
+            if d_in > p.lookahead_m:
+                break
+            x0, y0, ux, uy, c_len, c_w = self._crossing_geom[pa.crossing]
+            c_lane = self.map.crossings[pa.crossing].lane
+            times = None
+            blocked = False
+            for j in scene.peds:
+                rx, ry = scene.x[j] - x0, scene.y[j] - y0
+                s = rx * ux + ry * uy
+                lat = abs(rx * uy - ry * ux)
+                if lat > c_w / 2 + reach or s < -reach or s > c_len + reach:
+                    continue
+                h = scene.heading[j]
+                vs = scene.speed[j] * (math.cos(h) * ux + math.sin(h) * uy)
+                on = scene.lane[j] == c_lane or (lat <= c_w / 2 and 0.0 <= s <= c_len)
+                if on and (scene.speed[j] < p.ped_standing_mps or abs(vs) < 0.1):
+                    blocked = True  # standing on the crosswalk: may step either way
+                    break
+                if not on:
+                    if not ((s < 0.0 and vs > 0.1) or (s > c_len and vs < -0.1)):
+                        continue  # beside the crosswalk, not walking onto it
+                    if self._signal(c_lane, now) in _RED:
+                        continue
+                vp = max(abs(vs), p.ped_min_speed_mps)
+                if vs > 0:
+                    if pa.c_out + r < s:
+                        continue
+                    t_a, t_b = max(0.0, pa.c_in - r - s) / vp, (pa.c_out + r - s) / vp
+                else:
+                    if pa.c_in - r > s:
+                        continue
+                    t_a, t_b = max(0.0, s - pa.c_out - r) / vp, (s - pa.c_in + r) / vp
+                if times is None:
+                    times = (travel_time(d_in, v, self.a_max, v0), travel_time(d_out, v, self.a_max, v0))
+                if times[1] + p.ped_pass_margin_s <= t_a or times[0] >= t_b + p.ped_pass_margin_s:
+                    continue
+                blocked = True
+                break
+            if not blocked:
+                continue
+            d_stop = d_in - p.ped_stop_buffer_m
+            if stopping_distance(v, self.b_emergency) > d_in:
+                return -self.b_emergency  # too close to stop before it: brake as hard as it can
+            if stopping_distance(v, self.b_plan) > max(d_stop, 0.0):
+                return -v * v / (2.0 * max(d_in - 0.2, 0.1))  # an emergency stop just short of it
+            stops.append(d_stop)
+            return math.inf
+        return math.inf
+
+    # -- vehicle conflicts ----------------------------------------------------------------------
+
+    def _conflicts(self, ego: _EgoPath, s_f: float, v: float, length: float, v0: float, scene: _Scene,
+                   now: float, mem: _Memory, stops: list[float]) -> bool:
+        """Gap acceptance at the path's conflict areas: adds the stop it needs to ``stops``; returns
+        whether it should creep in instead (it has waited ``deadlock_s`` with nobody in the area)."""
+        p = self.params
+        path = ego.path
+        if not len(path.areas) or path.last_out - s_f + length <= 0.0 or path.first_in - s_f > p.lookahead_m:
+            mem.wait_since = None
+            return False
+        waited = now - mem.wait_since if mem.wait_since is not None else 0.0
+        impatient = waited >= p.patience_s
+        ego_times: dict[int, tuple[float, float]] = {}
+        blocked_at, blocked_entry = math.inf, -math.inf  # the first area it must not enter now [m, path]
+        blocked_areas: list[int] = []
+        speeds, lengths = scene.speed, scene.length
+        for lane, items in scene.occupancy.items():
+            if lane in ego.lanes:
+                continue
+            foe_paths = self._foe_paths(path, lane)
+            if not foe_paths:
+                continue
+            internal = lane[0] == ":"
+            for pos, r in items:
+                v_f, l_f = speeds[r], lengths[r]
+                for fp, shared in foe_paths:
+                    s_foe = fp.front_s(pos)
+                    for sh in shared:
+                        if sh.ego_in >= blocked_at:
+                            continue
+                        d_e_in = sh.ego_in - s_f
+                        d_e_out = sh.ego_out - s_f + length
+                        d_f_in = sh.foe_in - s_foe
+                        d_f_out = sh.foe_out - s_foe + l_f
+                        if d_e_out <= 0.0 or d_e_in > p.lookahead_m or d_f_out <= 0.0:
+                            continue
+                        inside = d_f_in <= 0.0
+                        if not inside and v_f < p.foe_standstill_mps:
+                            continue  # waiting: not predicted to come
+                        d_line = sh.foe_entry - s_foe
+                        committed = (internal or inside or d_line <= 0.0
+                                     or v_f * v_f > 2.0 * p.foe_commit_decel_mps2 * d_line)
+                        if not committed and self._signal(sh.foe_movement, now) in _RED:
+                            continue
+                        yields = sh.ego_yields and self._signal(sh.ego_movement, now) != "G"
+                        if not yields and not committed:
+                            continue  # it has the right of way and the foe can still give it
+                        times = ego_times.get(sh.area)
+                        if times is None:
+                            t_in = travel_time(d_e_in, v, self.a_max, v0) if d_e_in > 0.0 else 0.0
+                            times = ego_times[sh.area] = (t_in, travel_time(d_e_out, v, self.a_max, v0))
+                        t_in, t_out = times
+                        if inside:
+                            t_f_in, t_f_out = 0.0, d_f_out / max(v_f, p.foe_exit_speed_mps)
+                        else:
+                            t_f_in, t_f_out = d_f_in / v_f, d_f_out / v_f
+                        if t_in >= t_f_out + p.pass_margin_s:
+                            continue  # the foe is gone before the ego arrives
+                        lag = t_out + p.pass_margin_s
+                        if yields and not committed:
+                            gap, follow_up = self._gap.get(sh.ego_movement, (p.critical_gap_minor_through_s,
+                                                                             p.follow_up_minor_through_s))
+                            lag = max(lag, t_in + (follow_up if impatient else gap))
+                        if t_f_in >= lag:
+                            continue  # the ego is through before the foe comes
+                        blocked_at, blocked_entry = sh.ego_in, sh.ego_entry
+                        blocked_areas.append(sh.area)
+        if blocked_at == math.inf:
+            mem.wait_since = None
+            return False
+        # Stop at the stop line if it is still ahead, else just before the area.
+        stop_s = blocked_entry if blocked_entry > s_f else blocked_at
+        d_stop = stop_s - s_f - p.stop_margin_m
+        if blocked_at - s_f <= 0.0 or stopping_distance(v, self.b_plan) > d_stop + p.stop_margin_m:
+            mem.wait_since = None
+            return False  # inside, or past the point of no return: go on
+        if v < _STANDSTILL_MPS:
+            if mem.wait_since is None:
+                mem.wait_since = now
+        elif v > 2.0 * p.creep_speed_mps:
+            mem.wait_since = None
+        if waited >= p.deadlock_s and not self._occupied(blocked_areas, scene):
+            return True
+        stops.append(d_stop)
+        return False
+
+    def _occupied(self, areas: list[int], scene: _Scene) -> bool:
+        """Whether a perceived vehicle's footprint centre is within 1 m of one of ``areas``."""
+        rows = [r for items in scene.occupancy.values() for _, r in items]
+        if not rows:
+            return False
+        pts = shapely.points(np.array([(scene.x[r], scene.y[r]) for r in rows]))
+        return any(bool(shapely.dwithin(self.map.areas[k].polygon, pts, 1.0).any()) for k in set(areas))
+
+
+def _scene(view: RoadUsers, ego_id: str) -> _Scene:
+    """The columns of ``view`` as lists, its vehicles by lane and its pedestrians (the ego left out)."""
+    n = len(view)
+    lanes = view.lane if view.lane else ("",) * n
+    pos = view.lane_pos.tolist() if len(view.lane_pos) == n else [0.0] * n
+    occupancy: dict[str, list[tuple[float, int]]] = {}
+    peds: list[int] = []
+    ped = int(Kind.PEDESTRIAN)
+    for j, (vid, k, lane) in enumerate(zip(view.ids, view.kind.tolist(), lanes)):
+        if vid == ego_id:
+            continue
+        if k == ped:
+            peds.append(j)
+        elif lane:
+            occupancy.setdefault(lane, []).append((pos[j], j))
+    xy = view.xy
+    return _Scene(view.speed.tolist(), view.length.tolist(), view.width.tolist(), view.heading.tolist(),
+                  xy[:, 0].tolist(), xy[:, 1].tolist(), lanes, occupancy, peds)
+
+
+class AutowareController(Controller):
+    """``autoware``: every CAV drives itself with its onboard planner on its own detections.
+
+    The RSU does not command anyone (``takes_over = False``); the runner runs the
+    :class:`OnboardPlanner` for every CAV, in and out of the zone.
+    """
+
+    name = "autoware"
+    takes_over = False
+    onboard_everywhere: ClassVar[bool] = True  # the onboard planner drives the CAVs in the zone too
+    with_rsu_detections: ClassVar[bool] = False  # the CAV also gets the RSU's fused detections (V2I downlink)
+
+    def __init__(self, params: AutowareParams | None = None) -> None:
+        self.planner_params = params or AutowareParams()  # settings of the CAVs' onboard planner
+
+    def act(self, view: RoadUsers, controlled: Sequence[str]) -> dict[str, Command]:
+        return {}
+
+
+class CoopPerceptionController(AutowareController):
+    """``coop-perception``: the same onboard planner, on its detections fused with the RSU's broadcast."""
+
+    name = "coop-perception"
+    with_rsu_detections = True
