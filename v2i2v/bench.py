@@ -4,11 +4,14 @@ For each site and controller the benchmark steps a :class:`~v2i2v.sim.cosim.CoSi
 (seed 0, an unreachable passage target) through a fixed number of simulated
 seconds and reports the wall time per simulated second and per step, the
 real-time factor (simulated seconds per wall second), and where the time goes:
-SUMO's step, the road-user snapshot, perception (the local twin's tick),
-the controller's ``act`` and the passage metrics' ``update``. The stages are
-timed by wrapping those bound methods on the run's own instances. Each case
-is run a second time with perception off, to give perception's cost per
-simulated second. Prints a table and writes ``runs/bench/bench.json``.
+SUMO's step, the road-user snapshot, perception (the local twin's tick, and
+the onboard views it serves), the controller (the RSU controller's ``act``,
+and the CAVs' onboard planner where there is one) and the passage metrics'
+``update``. The stages are timed by wrapping those bound methods on the run's
+own instances; CPU time is reported beside wall time, as it is steadier on a
+shared machine. Each case is run a second time with perception off, to give
+perception's cost per simulated second. Prints a table and writes
+``runs/bench/bench.json``.
 
     python -m v2i2v.bench --sim-seconds 60 --sites fukuoka campus --controllers rule
 """
@@ -96,7 +99,11 @@ def run_case(site: str, controller: str, sim_seconds: float, perception: bool = 
         sim.road_users = _timed(sim.road_users, acc, "road_users")
         if cosim.twin is not None:
             cosim.twin.tick = _timed(cosim.twin.tick, acc, "perception")
+            cosim.twin.onboard_view = _timed(cosim.twin.onboard_view, acc, "perception")
         cosim.controller.act = _timed(cosim.controller.act, acc, "controller")
+        onboard = getattr(cosim, "onboard", None)  # the CAVs' own planner, under some controllers
+        if onboard is not None:
+            onboard.plan = _timed(onboard.plan, acc, "controller")
         cosim.tracker.update = _timed(cosim.tracker.update, acc, "metrics")
         steps = round(sim_seconds / cfg.step_length_s)
         users = 0
@@ -118,9 +125,10 @@ def _table(results: list[BenchResult], perception_cost: dict[tuple[str, str], fl
     from rich.table import Table
 
     table = Table(title="v2i2v co-simulation benchmark: wall ms per step, by stage, unless noted")
-    for col in ("site", "controller", "perc.", "users", "ms/step", "cpu ms/step", "wall s/sim s", "RTF", *STAGES,
-                "other", "perc. s/sim s"):
-        table.add_column(col, justify="left" if col in ("site", "controller") else "right")
+    table.add_column("site")
+    table.add_column("controller")
+    for col in ("perc.", "users", "ms/step", "cpu ms/step", "wall s/sim s", "RTF", *STAGES, "other", "perc. s/sim s"):
+        table.add_column(col, justify="right")
     for r in results:
         per = [1e3 * r.stage_s[k] / max(r.steps, 1) for k in (*STAGES, "other")]
         cost = perception_cost.get((r.site, r.controller)) if r.perception else None

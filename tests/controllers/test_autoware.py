@@ -212,3 +212,14 @@ def test_controllers_are_registered_as_onboard_baselines():
         assert ctrl.takes_over is False and ctrl.onboard_everywhere is True
         assert ctrl.act(RoadUsers.empty(), []) == {}
     assert auto.with_rsu_detections is False and coop.with_rsu_detections is True
+
+
+def test_onboard_driven_runs_are_reproducible():
+    """Two real runs with one seed give the same passages (the planner keeps no state keyed by
+    object ids that could be reused)."""
+    import pandas as pd
+
+    from v2i2v.sim.cosim import CoSimulation, RunConfig
+
+    a, b = (CoSimulation(RunConfig(site="campus", controller="autoware", passages=2, seed=5)).run() for _ in range(2))
+    pd.testing.assert_frame_equal(pd.DataFrame(a.passages), pd.DataFrame(b.passages))

@@ -139,7 +139,6 @@ def test_later_cav_is_slotted_after_the_first_plus_buffer(site):
     ctrl = controller(site)
     rows = [dict(id="a", lane="SC_1", pos=to_stop_line(site, "SC_1", 30.0), speed=10.0),
             dict(id="b", lane="WC_1", pos=to_stop_line(site, "WC_1", 30.0), speed=10.0)]
-    ctrl.cav_routes = None
     ctrl.ctx.cav_routes = {"a": site.route("sn"), "b": site.route("we")}
     ctrl.act(snapshot(site, rows[:1], 0.0), ["a"])  # a comes under control first
     cmds = ctrl.act(snapshot(site, rows, 0.1), ["a", "b"])
@@ -388,3 +387,39 @@ def test_sumo_crossing_pair_collides_without_and_passes_with_the_controller(site
     collisions, arrived = _run_pair(site, tmp_path, use_controller=True)
     assert collisions == []
     assert arrived == {"a", "b"}
+
+
+# -- lane changes --------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def ramp(tmp_path_factory) -> Site:
+    """A one-lane road that widens to two lanes for 60 m; only lane 1 goes on."""
+    folder = tmp_path_factory.mktemp("ramp")
+    (folder / "r.nod.xml").write_text('<nodes><node id="A" x="0" y="0"/><node id="B" x="100" y="0"/>'
+                                      '<node id="C" x="160" y="0"/><node id="D" x="260" y="0"/></nodes>')
+    (folder / "r.edg.xml").write_text('<edges><edge id="in" from="A" to="B" numLanes="1" speed="13.89"/>'
+                                      '<edge id="acc" from="B" to="C" numLanes="2" speed="13.89"/>'
+                                      '<edge id="out" from="C" to="D" numLanes="1" speed="13.89"/></edges>')
+    (folder / "r.con.xml").write_text('<connections><connection from="in" to="acc" fromLane="0" toLane="0"/>'
+                                      '<connection from="acc" to="out" fromLane="1" toLane="0"/></connections>')
+    subprocess.run([str(sumo_binary("netconvert")), "--lefthand", "-n", "r.nod.xml", "-e", "r.edg.xml",
+                    "-x", "r.con.xml", "-o", "r.net.xml", "--no-warnings"], cwd=folder, check=True, capture_output=True)
+    return Site(folder, SiteConfig(name="ramp", layout="lane drop", net="r.net.xml",
+                                   rsu=RSUConfig(position=(130.0, 0.0)),
+                                   routes=[Route("r", ["in", "acc", "out"], "straight")]))
+
+
+def test_cav_changes_into_a_free_lane_and_waits_for_a_gap(ramp):
+    ctrl = FCFSController()
+    ctrl.reset(ControlContext(site=ramp, step_length_s=DT, cav_routes={"a": ramp.route("r")}))
+    free = ctrl.act(snapshot(ramp, [dict(id="a", lane="acc_0", pos=20.0, speed=10.0)]), ["a"])
+    assert free["a"].lane_change == 1
+    for pos, expect_braking in [(20.0, False), (50.0, True)]:
+        ctrl = FCFSController()
+        ctrl.reset(ControlContext(site=ramp, step_length_s=DT, cav_routes={"a": ramp.route("r")}))
+        beside = dict(id="h", lane="acc_1", pos=pos + 1.0, speed=10.0, cav=False)
+        blocked = ctrl.act(snapshot(ramp, [dict(id="a", lane="acc_0", pos=pos, speed=10.0), beside]), ["a"])
+        assert blocked["a"].lane_change == 0
+        # 10 m before the lane ends it brakes to stop at the end
+        assert (blocked["a"].accel_mps2 < -1.0) == expect_braking

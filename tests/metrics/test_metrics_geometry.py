@@ -9,10 +9,16 @@ import shapely
 from v2i2v.metrics.geometry import (
     closing_speed,
     contact_interval,
+    contact_intervals,
     drac,
+    pair_closing_speed,
+    pair_gap,
+    pair_ttc_and_gap,
     pairwise_gap,
     pairwise_overlap,
     pairwise_ttc,
+    pairwise_ttc_and_gap,
+    polygon_axes,
 )
 from v2i2v.world import footprints
 
@@ -149,3 +155,38 @@ def test_contact_interval_with_a_square_area():
     t_in, t_out = contact_interval(fp, vel, area)
     assert t_in[0] == pytest.approx(0.7)
     assert t_out[0] == pytest.approx(1.3)
+
+
+def test_pair_functions_equal_the_matrices_at_their_pairs():
+    # the tracker evaluates only the pairs in range: the same numbers, bit for bit
+    rng = np.random.default_rng(1)
+    specs = np.column_stack([rng.uniform(-30, 30, (12, 2)), rng.uniform(-np.pi, np.pi, 12),
+                             rng.uniform(0.4, 12, 12), rng.uniform(0.4, 2.5, 12), rng.uniform(0, 15, 12)])
+    fp, vel, xy = boxes(*specs)
+    ttc, gap = pairwise_ttc_and_gap(fp[:5], vel[:5], fp, vel, 10.0)
+    closing = closing_speed(xy[:5], vel[:5], xy, vel)
+    i, j = np.nonzero(rng.random((5, 12)) < 0.5)
+    t, g = pair_ttc_and_gap(fp[i], vel[i], fp[j], vel[j], 10.0)
+    np.testing.assert_array_equal(t, ttc[i, j])
+    np.testing.assert_array_equal(g, gap[i, j])
+    np.testing.assert_array_equal(pair_gap(fp[i], fp[j]), gap[i, j])
+    np.testing.assert_array_equal(pair_closing_speed(xy[i], vel[i], xy[j], vel[j]), closing[i, j])
+    assert pair_ttc_and_gap(fp[i], vel[i], fp[j], vel[j], with_gap=False)[1] is None
+    empty = pair_ttc_and_gap(np.zeros((0, 4, 2)), np.zeros((0, 2)), np.zeros((0, 4, 2)), np.zeros((0, 2)))
+    assert empty[0].shape == empty[1].shape == (0,)
+
+
+def test_contact_intervals_with_padded_polygons_match_one_polygon_at_a_time():
+    fp, vel, _ = boxes((-10, 0, 0, 4, 2, 10), (0, -8, math.pi / 2, 4, 2, 5), (3, 3, 0.4, 4, 2, 0))
+    square = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1], [-1, -1]], dtype=float)  # closed, like a shapely ring
+    hexagon = np.array([[2 * math.cos(a), 2 * math.sin(a)] for a in np.linspace(0, 2 * math.pi, 7)[:-1]])
+    polys = [square, hexagon, square + 2.0]
+    k = max(len(p) for p in polys)
+    axes = [polygon_axes(p) for p in polys]
+    ka = max(len(a) for a in axes)
+    pad = lambda a, n: np.concatenate([a, np.repeat(a[-1:], n - len(a), axis=0)])  # noqa: E731
+    t_in, t_out = contact_intervals(fp, vel, np.stack([pad(p, k) for p in polys]), np.stack([pad(a, ka) for a in axes]))
+    for r, poly in enumerate(polys):
+        one_in, one_out = contact_interval(fp[r:r + 1], vel[r:r + 1], poly)
+        assert (t_in[r], t_out[r]) == (one_in[0], one_out[0])
+    assert len(polygon_axes(square)) == 4  # the closing point's zero-length edge is left out

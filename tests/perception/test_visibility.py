@@ -194,3 +194,31 @@ def test_batched_visibility_matches_a_per_segment_reference(make_users, seed):
     got = visibility(sensors, users, buildings, cfg, self_rows=self_rows)
     np.testing.assert_array_equal(got, _brute_force(sensors, users, buildings, cfg, self_rows))
     assert 0 < got.sum() < got.size - len(self_rows)
+
+
+def test_numpy_segment_test_agrees_with_shapely_on_every_pair():
+    # The separating-axis test decides most (segment, obstacle) pairs and leaves the rest to shapely:
+    # the answer must be shapely's everywhere, also for segments that touch, graze or end on an edge.
+    import shapely
+
+    from v2i2v.perception.sensors import _Obstacles, _shrink
+    from v2i2v.world import footprints
+
+    rng = np.random.default_rng(7)
+    ell = Polygon([(10, -10), (20, -10), (20, 10), (15, 10), (15, -5), (10, -5)])
+    buildings = _shrink([BUILDING, ell, Polygon([(-30, 10), (-10, 10), (-20, 30)])])
+    corners = footprints(np.array([[0.0, -20.0], [5.0, 20.0]]), np.array([0.3, 0.0]),
+                         np.array([12.0, 6.0]), np.array([2.5, 0.0]))  # a bus, and a zero-width box
+    obstacles = buildings.concat(_Obstacles.boxes(corners, buildings.geom.shape[1]))
+    vertices = shapely.get_coordinates(obstacles.polys)
+    a = rng.uniform(-40, 40, (400, 2))
+    b = rng.uniform(-40, 40, (400, 2))
+    b[:100] = vertices[rng.integers(len(vertices), size=100)]  # ending on a corner
+    a[100:150] = vertices[rng.integers(len(vertices), size=50)]
+    b[100:150] = a[100:150] + [5.0, 0.0]  # starting on a corner, along an axis
+    b[150:170] = a[150:170]  # zero length
+    obstacle = np.sort(rng.integers(len(obstacles), size=len(a)))
+    lines = shapely.linestrings(np.stack([a, b], axis=1))
+    expected = shapely.intersects(obstacles.polys[obstacle], lines)
+    np.testing.assert_array_equal(obstacles.hit(a, b, obstacle), expected)
+    assert 0 < expected.sum() < len(expected)

@@ -11,7 +11,8 @@ import sumolib
 from shapely.geometry import Point
 
 from v2i2v.sites.conflicts import (
-    VEHICLE_HALF_WIDTH_M, ConflictMap, areas_by_lane, conflict_areas, conflict_map, path_to_conflicts, route_internal_lanes, route_lanes,
+    VEHICLE_HALF_WIDTH_M, ConflictMap, areas_by_lane, conflict_areas, conflict_map, path_to_conflicts,
+    route_internal_lanes, route_lanes,
 )
 from v2i2v.sites.site import RSUConfig, Route, Site, SiteConfig, bundled_sites, load_site
 from v2i2v.sim.simulation import sumo_binary

@@ -79,20 +79,24 @@ class AutowareParams:
     (1.5 s here), delta = 4; Treiber & Kesting, "Traffic Flow Dynamics" (2013),
     table 11.2 (city traffic: a = 1.0, b = 1.5; typical ranges a 0.8-2.5, b 1-3 m/s^2).
 
-    Critical and follow-up headways: Highway Capacity Manual (6th ed., 2016), exhibit
-    20-11, two-way stop-controlled intersections, passenger cars, two-lane major road:
+    Critical and follow-up headways: Highway Capacity Manual 2010, exhibit 19-10 (the same
+    values in the 6th edition's chapter 20), two-way stop-controlled intersections, base
+    values for passenger cars on a two-lane major road:
     major-road left turn 4.1 s / 2.2 s; minor-road right turn 6.2 / 3.3; minor-road
     through 6.5 / 4.0; minor-road left turn 7.1 / 3.5. In left-hand traffic the
     roles of left and right swap: a major-road *right* turn crosses the opposing
     stream (4.1 s), a minor-road *left* turn joins the near lane (6.2 s), a
     minor-road *right* turn crosses both streams (7.1 s).
 
-    Time margins, stop margins and creep speed: Autoware Universe behaviour velocity
-    planner defaults (autoware_launch, ``intersection.param.yaml``: creep velocity
-    1.388 m/s, stuck-vehicle speed 0.833 m/s; ``stop_line.param.yaml``: stop margin
-    0.5 m, stop duration 1.0 s; ``crosswalk.param.yaml``: stop 1.0 m before the
-    crosswalk at the least, pedestrians slower than 0.28 m/s are standing, crosswalk
-    attention range 1 m (2 m here, the RSU's reach)).
+    Stop margins and creep speed: Autoware Universe behaviour velocity planner defaults
+    (autoware_launch, ``intersection.param.yaml``: creep velocity 1.388 m/s;
+    ``stop_line.param.yaml``: stop margin 0.5 m, stop duration 1.0 s;
+    ``crosswalk.param.yaml``: stop 1.0 m before the crosswalk at the least, pedestrians
+    slower than 0.28 m/s are standing, crosswalk attention range 1 m (2 m here, as the
+    RSU's FCFS manager)). Autoware's intersection module keeps 2-4 s before and 0-3 s
+    after a foe's passage depending on priority; here the critical gap sets the margin
+    ahead of a foe with priority and ``pass_margin_s`` (1 s, the post-encroachment time
+    under which a crossing counts as a serious conflict) the rest.
 
     Lane changes: MOBIL's safety criterion, b_safe = 4 m/s^2 (Kesting, Treiber &
     Helbing 2007, "General lane-changing model MOBIL for car-following models",
@@ -107,7 +111,7 @@ class AutowareParams:
     accel_exponent: float = 4.0  # IDM free-road exponent delta [-]
     lookahead_m: float = 150.0  # leaders, stop lines and conflict areas further along the path are ignored [m]
     speed_limit_decel_mps2: float = 1.0  # braking for a lower speed limit ahead starts when it needs this much [m/s^2]
-    # gap acceptance (HCM exhibit 20-11, left-hand traffic)
+    # gap acceptance (HCM 2010 exhibit 19-10, left-hand traffic)
     critical_gap_major_turn_s: float = 4.1  # major-road right turn across the opposing stream [s]
     critical_gap_minor_near_turn_s: float = 6.2  # minor-road left turn into the near lane [s]
     critical_gap_minor_through_s: float = 6.5  # minor-road crossing of the major road [s]
@@ -144,7 +148,7 @@ class AutowareParams:
     lc_lookback_m: float = 80.0  # followers in the target lane are looked for this far back [m]
     lc_duration_s: float = 3.0  # a lane change takes this long (a 3.25 m lane at SUMO's 1 m/s lateral speed) [s]
     # leaders off the path's lanes (a car half in its lane, one on a diverging internal lane)
-    overlap_margin_m: float = 0.2  # footprints this close side by side overlap [m]
+    overlap_margin_m: float = 0.1  # a vehicle reaching this far into its lane is in its way [m]
     aligned_rad: float = 0.785  # a vehicle heading within this of the path is a leader, not a crossing foe [rad]
 
 
@@ -222,6 +226,7 @@ class _EgoPath:
     lane_change: tuple[str, int, float] | None  # (target lane, direction, end of the current lane [m])
     line: _PathLine
     edge: str  # edge of the first lane
+    lane_width: float  # width of the first lane [m]
 
 
 class OnboardPlanner:
@@ -247,7 +252,8 @@ class OnboardPlanner:
         self._upstream: dict[str, tuple[tuple[str, float], ...]] = {}
         self._signals: dict[str, str] = {}
         self._signals_at = math.nan
-        self._truth_index: tuple[int, dict[str, int]] = (0, {})
+        self._truth: RoadUsers | None = None  # the last snapshot a row was looked up in (held, not an id())
+        self._truth_rows: dict[str, int] = {}
         self._crossing_of = {c.lane: i for i, c in enumerate(self.map.crossings)}
         self._crossing_geom = [(float(c.start[0]), float(c.start[1]), float(c.direction[0]), float(c.direction[1]),
                                 c.length_m, c.width_m) for c in self.map.crossings]
@@ -258,7 +264,7 @@ class OnboardPlanner:
     def _build_movement_rules(self) -> None:
         """Right of way (SUMO's response matrix), stop signs and critical gaps per movement."""
         p = self.params
-        self._prohibits: dict[str, str] = {}  # movement -> its response bits
+        self._conn: dict[str, object] = {}  # movement -> its sumolib connection
         self._stop_sign: set[str] = set()
         self._gap: dict[str, tuple[float, float]] = {}  # movement -> (critical gap, follow-up) [s]
         net = self.map.net
@@ -266,8 +272,9 @@ class OnboardPlanner:
             if mv.is_crossing:
                 continue
             node = net.getNode(mv.junction)
-            self._prohibits[mv.id] = node._prohibits.get(mv.link_index, "")
             conn = next((c for c in node.getConnections() if c.getViaLaneID() == mv.id), None)
+            if conn is not None:
+                self._conn[mv.id] = conn
             state = conn.getState() if conn is not None else ""
             direction = conn.getDirection() if conn is not None else "s"
             if state == "s":
@@ -285,13 +292,12 @@ class OnboardPlanner:
             self._gap[mv.id] = gap
 
     def _yields(self, ego_mv: str, foe_mv: str) -> bool:
-        """Whether the junction's right of way makes movement ``ego_mv`` yield to ``foe_mv``."""
-        bits = self._prohibits.get(ego_mv, "")
-        foe = self.map.movements.get(foe_mv)
-        if not bits or foe is None:
+        """Whether the junction's right of way (SUMO's response matrix) makes movement ``ego_mv``
+        yield to ``foe_mv``."""
+        ego, foe = self._conn.get(ego_mv), self._conn.get(foe_mv)
+        if ego is None or foe is None:
             return False
-        j = foe.link_index
-        return 0 <= j < len(bits) and bits[-(j + 1)] == "1"
+        return bool(ego.getJunction().forbids(foe, ego))
 
     def _ego_path(self, route: Route, lane: str) -> _EgoPath | None:
         key = (route.id, lane)
@@ -311,14 +317,14 @@ class OnboardPlanner:
                 if span is not None:
                     peds.append(_PedArea(k, ci, s_in, s_out, span[0], span[1]))
             ego = _EgoPath(path, frozenset(path.lanes), entries, tuple(peds), self._lane_change_of(path),
-                           self._line_of(path), lane.rpartition("_")[0])
+                           self._line_of(path), lane.rpartition("_")[0], self.map.net.getLane(lane).getWidth())
         self._ego_paths[key] = ego
         return ego
 
     def _line_of(self, path: LanePath) -> _PathLine:
         a, d, s0 = [], [], []
         for lane_id, start in zip(path.lanes, path.starts):
-            pts = np.asarray([q[:2] for q in self.map._lane(lane_id).getShape()], dtype=float)
+            pts = np.asarray([q[:2] for q in self.map.net.getLane(lane_id).getShape()], dtype=float)
             seg = np.diff(pts, axis=0)
             ln = np.hypot(seg[:, 0], seg[:, 1])
             keep = ln > 1e-6
@@ -346,7 +352,7 @@ class OnboardPlanner:
 
     def _foe_paths(self, ego: LanePath, lane: str) -> tuple[tuple[LanePath, tuple[_Shared, ...]], ...]:
         """The possible paths of a vehicle on ``lane`` that share conflict areas with ``ego``, with those areas."""
-        key = (id(ego), lane)
+        key = (id(ego), lane)  # ego is held by self._ego_paths, so its id is never reused
         hit = self._foes.get(key)
         if hit is None:
             hit = self._foes[key] = tuple((fp, sh) for fp in self.map.lane_paths(lane)
@@ -410,9 +416,9 @@ class OnboardPlanner:
         return state
 
     def _row(self, truth: RoadUsers, vid: str) -> int | None:
-        if self._truth_index[0] != id(truth):
-            self._truth_index = (id(truth), truth.index())
-        return self._truth_index[1].get(vid)
+        if truth is not self._truth:
+            self._truth, self._truth_rows = truth, truth.index()
+        return self._truth_rows.get(vid)
 
     def plan(self, ego_id: str, truth: RoadUsers, view: RoadUsers, route: Route) -> Command:
         """The command of CAV ``ego_id``: its own state from ``truth``, every other road user from ``view``."""
@@ -438,7 +444,7 @@ class OnboardPlanner:
 
         a = _idm(v, v0, math.inf, 0.0, idm)
         a = min(a, self._speed_limits(path, s_f, v))
-        gap, v_lead = self._leader(ego, s_f, float(truth.width[i]), scene)
+        gap, v_lead = self._leader(ego, s_f, scene)
         if gap < math.inf:
             a = min(a, _idm(v, v0, gap, v - v_lead, idm))
         stops: list[float] = []  # distances from the front at which it must stand [m]
@@ -478,7 +484,7 @@ class OnboardPlanner:
                 best, speed = pos - scene.length[r] - lane_pos, scene.speed[r]
         return best, speed
 
-    def _leader(self, ego: _EgoPath, s_f: float, width: float, scene: _Scene) -> tuple[float, float]:
+    def _leader(self, ego: _EgoPath, s_f: float, scene: _Scene) -> tuple[float, float]:
         """(bumper gap [m], speed along the path [m/s]) of the nearest perceived vehicle ahead on the
         path: on its lanes, or off them with a footprint overlapping the path and a heading along it
         (a car changing into its lane, one on a diverging internal lane just ahead); (inf, 0) if none."""
@@ -515,8 +521,8 @@ class OnboardPlanner:
             turn = (scene.heading[r] - float(line.angle[seg[k]]) + math.pi) % (2 * math.pi) - math.pi
             if abs(turn) > p.aligned_rad:
                 continue
-            if float(lat[k]) > (scene.width[r] + width) / 2.0 + p.overlap_margin_m:
-                continue
+            if float(lat[k]) > (scene.width[r] + ego.lane_width) / 2.0 - p.overlap_margin_m:
+                continue  # not (yet) reaching into its lane
             gap = ahead - scene.length[r] / 2.0
             if gap < best:
                 best, speed = gap, scene.speed[r] * math.cos(turn)
@@ -558,9 +564,12 @@ class OnboardPlanner:
                      lane_pos: float, mem: _Memory) -> tuple[int, float]:
         """(direction to change now or 0, acceleration bound) for the lane change the path needs.
 
-        It starts only into safe gaps (MOBIL's criterion for itself and its new follower) with
-        room to finish before the lane ends; once started it goes through with it, following
-        the new leader; until then it keeps ready to stop before the lane's end.
+        It starts only into gaps that stay safe through the manoeuvre (MOBIL's criterion for
+        itself and its new follower, with the follower closing in for ``lc_duration_s``) and
+        with room to finish before the lane ends; it calls a change under way off (back to
+        the middle of its lane) when the new follower would have to brake harder than
+        ``lc_safe_decel_mps2``. Until it changes it drives on, braking only when it must to
+        stop before the lane's end.
         """
         p, idm = self.params, self.idm
         target, direction, end_s = ego.lane_change
@@ -577,18 +586,34 @@ class OnboardPlanner:
                     lead_gap, lead_v = pos - l_r - front, scene.speed[r]
             elif rear - pos < lag_gap:
                 lag_gap, lag_v = rear - pos, scene.speed[r]
-        a_lead = _idm(v, v0, lead_gap, v - lead_v, idm) if lead_gap < math.inf else math.inf
-        if mem.lc_target == target:  # under way: go through with it
-            return direction, a_lead
         b_safe = p.lc_safe_decel_mps2
-        safe = lead_gap >= p.lc_min_gap_m and lag_gap >= p.lc_min_gap_m and a_lead >= -b_safe
-        if safe and lag_gap < math.inf:
-            safe = _idm(lag_v, max(lag_v, v0), lag_gap, lag_v - v, idm) >= -b_safe
-        to_end = end_s - s_f - p.lc_end_margin_m
-        if safe and (v * p.lc_duration_s <= to_end or v < _STANDSTILL_MPS):
-            mem.lc_target = target
-            return direction, a_lead
-        return 0, self._stop_accel(v, v0, to_end)
+        a_lead = _idm(v, v0, lead_gap, v - lead_v, idm) if lead_gap < math.inf else math.inf
+
+        def lag_safe(gap: float) -> bool:
+            return gap == math.inf or (gap >= p.lc_min_gap_m
+                                       and _idm(lag_v, max(lag_v, v0), gap, lag_v - v, idm) >= -b_safe)
+
+        if mem.lc_target == target:  # under way
+            if lag_safe(lag_gap) and lead_gap > 0.0:
+                return direction, a_lead
+            mem.lc_target = None  # call it off
+        else:
+            closing = max(0.0, lag_v - v) * p.lc_duration_s if lag_gap < math.inf else 0.0
+            safe = lead_gap >= p.lc_min_gap_m and a_lead >= -b_safe and lag_safe(lag_gap - closing)
+            to_end = end_s - s_f - p.lc_end_margin_m
+            if safe and (v * p.lc_duration_s <= to_end or v < _STANDSTILL_MPS):
+                mem.lc_target = target
+                return direction, a_lead
+        return 0, self._brake_for_end(v, end_s - s_f - p.lc_end_margin_m)
+
+    def _brake_for_end(self, v: float, d: float) -> float:
+        """Braking that stops ``d`` [m] ahead, applied only from the last moment a comfortable
+        deceleration still can (so a car waiting for a gap keeps its speed as long as it may)."""
+        if d <= 0.3:
+            return -self.b_emergency if v > 0.0 else 0.0
+        if v * v / (2.0 * self.idm.b_comf) < d - 1.0:
+            return math.inf
+        return -v * v / (2.0 * d)
 
     # -- pedestrians ----------------------------------------------------------------------------
 

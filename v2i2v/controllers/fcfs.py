@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from typing import Sequence
 
 import numpy as np
+import shapely
 
 from v2i2v.controllers.base import Command, ControlContext, Controller
 from v2i2v.controllers.kinematics import (
@@ -46,7 +47,8 @@ class FCFSConfig:
     ped_reach_m: float = 2.0  # a pedestrian this close to a crossing and walking onto it holds it [m]
     ped_radius_m: float = 0.5  # a pedestrian's extent along the crossing [m]
     ped_min_speed_mps: float = 0.5  # slowest walking speed assumed for a moving pedestrian [m/s]
-    ped_standing_mps: float = 0.2  # slower than this a pedestrian on a crossing may go either way: it holds all of it [m/s]
+    ped_standing_mps: float = 0.2  # slower, a pedestrian on a crossing may go either way: holds all of it [m/s]
+    lane_change_s: float = 3.0  # a lane change takes this long (3.25 m at SUMO's 1 m/s lateral speed) [s]
     hdv_exit_accel_mps2: float = 1.0  # acceleration assumed when predicting when an HDV clears an area [m/s^2]
     max_iterations: int = 30  # slot search steps before falling back to "after everything" [-]
 
@@ -71,6 +73,8 @@ class _Plan:
     s_first: float | None = None  # distance to that area [m]
     lane_change: int = 0  # direction of the lane change to make now (+1 towards the median)
     lane_end: float | None = None  # distance to the end of a lane it still has to leave [m]
+    merge: tuple[str, float, float] | None = None  # (target lane, front on it [m], own lane position [m])
+    yield_decel: float = 0.0  # braking to drop back behind a merging CAV beside it [m/s^2]
 
 
 class FCFSController(Controller):
@@ -83,7 +87,8 @@ class FCFSController(Controller):
         self.config = config or FCFSConfig()
         self.arrival: dict[str, float] = {}  # CAV id -> time it came under control [s]
         self.slots: dict[str, float] = {}  # CAV id -> absolute time of its slot at its first area [s]
-        self.reservations: dict[str, list[tuple[str, float, float]]] = {}  # CAV id -> (area id, t_in, t_out) [s, absolute]
+        # CAV id -> (area id, t_in, t_out) of its last plan [s, absolute]
+        self.reservations: dict[str, list[tuple[str, float, float]]] = {}
         self._lc: dict[str, str] = {}  # CAV id -> target lane of the lane change under way
         self._lc_need: dict[tuple[str, ...], tuple[str, int, float] | None] = {}
         self._upstream: dict[str, list[tuple[str, float]]] = {}
@@ -129,6 +134,7 @@ class FCFSController(Controller):
                 commands[vid] = Command(-self.ctx.site.config.cav.decel_mps2)
                 continue
             plans.append(self._plan(vid, i, view, occupancy, signals))
+        self._yield_to_mergers(plans, view)
         plans.sort(key=lambda p: (not p.committed, self.arrival[p.vid], p.s_first or 0.0, p.vid))
         for plan in plans:
             self._schedule(plan, held, now)
@@ -295,21 +301,32 @@ class FCFSController(Controller):
                 break
             v_max = min(v_max, speed)
         plan.v_max = v_max
-        # Leader: the nearest vehicle ahead on the path's lanes, or on a movement from the
-        # same lane that has not yet diverged from the path's.
+        plan.leader_gap, plan.leader_speed = self._leader(i, path, s_f, view, occupancy)
+        future = [a for _, a, _ in plan.areas if a > 0.0]
+        if future:
+            plan.s_first = min(future)
+            plan.committed = stopping_distance(v, cav.emergency_decel_mps2) > plan.s_first
+        self._plan_lane_change(plan, path, s_f, float(view.lane_pos[i]), view, occupancy)
+        return plan
+
+    def _leader(self, i: int, path: LanePath, s_f: float, view: RoadUsers, occupancy: dict) -> tuple[float, float]:
+        """(gap [m], speed [m/s]) of the nearest vehicle ahead on the path's lanes, reaching into
+        its current lane from beside, or on a movement from the same lane that has not yet
+        diverged from the path's; (inf, 0) if none within the lookahead."""
+        best, speed = math.inf, 0.0
+        length = view.length
         for j, lane_j in enumerate(path.lanes):
             base = path.starts[j] - s_f
-            if base > cfg.lookahead_m:
+            if base > self.config.lookahead_m:
                 break
-            best = math.inf
             for pos, r in occupancy.get(lane_j, ()):
-                if r == i:
-                    continue
                 ahead = base + pos * path.scales[j]
-                if ahead > 0.0:
-                    gap = ahead - float(view.length[r])
-                    if gap < best:
-                        best, plan.leader_speed = gap, float(view.speed[r])
+                if r != i and ahead > 0.0 and ahead - float(length[r]) < best:
+                    best, speed = ahead - float(length[r]), float(view.speed[r])
+            if j == 0:  # half-way through a lane change into this one
+                gap, speed_r = self._intruder(i, path, s_f, view, occupancy)
+                if gap < best:
+                    best, speed = gap, speed_r
             hit = self.map.movement_of(lane_j)
             if hit is not None and hit[1] == 0:
                 for sibling, shared in self.map.siblings[hit[0].id]:
@@ -318,20 +335,62 @@ class FCFSController(Controller):
                         for pos, r in occupancy.get(lane_k, ()):
                             s_k = offset + pos * self.map.lane_scale(lane_k)
                             ahead = base + s_k
-                            if r != i and ahead > 0.0 and s_k - float(view.length[r]) < shared:
-                                gap = ahead - float(view.length[r])
-                                if gap < best:
-                                    best, plan.leader_speed = gap, float(view.speed[r])
+                            if r != i and ahead > 0.0 and s_k - float(length[r]) < shared \
+                                    and ahead - float(length[r]) < best:
+                                best, speed = ahead - float(length[r]), float(view.speed[r])
                         offset += self.map.shape_length(lane_k)
             if best < math.inf:
-                plan.leader_gap = best
                 break
-        future = [a for _, a, _ in plan.areas if a > 0.0]
-        if future:
-            plan.s_first = min(future)
-            plan.committed = stopping_distance(v, cav.emergency_decel_mps2) > plan.s_first
-        self._plan_lane_change(plan, path, s_f, float(view.lane_pos[i]), view, occupancy)
-        return plan
+        return best, speed
+
+    def _intruder(self, i: int, path: LanePath, s_f: float, view: RoadUsers,
+                  occupancy: dict) -> tuple[float, float]:
+        """(gap [m], speed [m/s]) of the nearest vehicle ahead on a neighbouring lane whose body
+        reaches into the current lane; (inf, 0) if none."""
+        lane = path.lanes[0]
+        line = self.map.lane_line(lane)
+        best, speed = math.inf, 0.0
+        if line is None:
+            return best, speed
+        for other in self.map.neighbours(lane):
+            for pos, r in occupancy.get(other, ()):
+                ahead = pos * path.scales[0] - s_f
+                if r == i or ahead <= 0.0 or ahead - float(view.length[r]) > self.config.lookahead_m:
+                    continue
+                reach = (float(view.width[i]) + float(view.width[r])) / 2.0 + 0.2
+                if line.distance(shapely.points(view.xy[r])) < reach:
+                    gap = ahead - float(view.length[r])
+                    if gap < best:
+                        best, speed = gap, float(view.speed[r])
+        return best, speed
+
+    def _yield_to_mergers(self, plans: list[_Plan], view: RoadUsers) -> None:
+        """First come, first served at a lane change too: a CAV on the target lane that came
+        under control after a merging CAV whose front is ahead of its own opens a gap for it."""
+        mergers = [p for p in plans if p.merge is not None]
+        if not mergers:
+            return
+        cav = self.ctx.site.config.cav
+        for plan in plans:
+            lane = view.lane[plan.row] if view.lane else ""
+            for m in mergers:
+                target, m_front, _ = m.merge
+                if m is plan or self.arrival[m.vid] > self.arrival[plan.vid]:
+                    continue
+                if lane == target:
+                    own = float(view.lane_pos[plan.row]) * self.map.lane_scale(target)
+                else:
+                    up = dict(self._upstream_of(target)).get(lane)
+                    if up is None:
+                        continue
+                    own = float(view.lane_pos[plan.row]) * self.map.lane_scale(lane) - up
+                if m_front <= own:
+                    continue
+                gap = m_front - m.length - own
+                if gap <= 0.5:  # alongside: drop back
+                    plan.yield_decel = max(plan.yield_decel, cav.decel_mps2)
+                elif gap < plan.leader_gap:
+                    plan.leader_gap, plan.leader_speed = gap, m.v
 
     def _lane_change_of(self, path: LanePath) -> tuple[str, int, float] | None:
         """(target lane, direction, end of the current lane [m]) where the path's next movement
@@ -339,7 +398,8 @@ class FCFSController(Controller):
         key = path.lanes[:2]
         if key not in self._lc_need:
             need = None
-            hit = self.map.movement_of(path.lanes[1]) if len(path.lanes) > 1 and not path.lanes[0].startswith(":") else None
+            on_normal_lane = len(path.lanes) > 1 and not path.lanes[0].startswith(":")
+            hit = self.map.movement_of(path.lanes[1]) if on_normal_lane else None
             if hit is not None and hit[0].from_lane != path.lanes[0]:
                 edge, _, idx = path.lanes[0].rpartition("_")
                 t_edge, _, t_idx = hit[0].from_lane.rpartition("_")
@@ -394,7 +454,10 @@ class FCFSController(Controller):
         safe = min(lead_gap, lag_gap) >= self.idm.min_gap_m and a_lead >= -cav.decel_mps2
         if safe and lag_gap < math.inf:
             safe = idm_accel(lag_v, max(lag_v, plan.v_max), lag_gap, lag_v - v, self.idm) >= -cav.decel_mps2
-        if self._lc.get(plan.vid) == target or (safe and plan.lane_end - self.config.stop_margin_m > v * 1.0):
+        # room to finish before the lane ends (a standing car slides over where it stands)
+        room = v * self.config.lane_change_s < plan.lane_end - self.config.stop_margin_m or v < 0.1
+        plan.merge = (target, front, lane_pos)
+        if self._lc.get(plan.vid) == target or (safe and room):
             self._lc[plan.vid] = target
             plan.lane_change = direction
             if lead_gap < plan.leader_gap:
@@ -465,6 +528,8 @@ class FCFSController(Controller):
             a = min(a, idm_accel(v, max(vm, v), plan.leader_gap, v - plan.leader_speed, self.idm))
         if plan.stop_at is not None:  # a red light
             a = min(a, self._stop_before(v, vm, plan.stop_at))
+        if plan.yield_decel:
+            a = min(a, -plan.yield_decel)
         if plan.lane_end is not None and not plan.lane_change:  # no gap yet: be ready to stop at the lane's end
             a = min(a, self._stop_before(v, vm, plan.lane_end))
         return float(min(cav.accel_mps2, max(-cav.emergency_decel_mps2, a)))

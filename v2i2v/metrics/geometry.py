@@ -28,7 +28,10 @@ _NEXT = [1, 2, 3, 0]  # corner i's edge runs to corner _NEXT[i]
 def _components(fp_a: np.ndarray, fp_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """x and y of the corners of k pairs of (k, 4, 2) footprints, each (4, 2k): a's in columns
     :k, b's in k: (both handled in one pass)."""
-    xy = np.ascontiguousarray(np.concatenate([_as_fp(fp_a), _as_fp(fp_b)]).transpose(2, 1, 0))  # (2, 4, 2k)
+    fp_a, fp_b = _as_fp(fp_a), _as_fp(fp_b)
+    if len(fp_a) != len(fp_b):
+        raise ValueError(f"pairs need as many a as b footprints, got {len(fp_a)} and {len(fp_b)}")
+    xy = np.ascontiguousarray(np.concatenate([fp_a, fp_b]).transpose(2, 1, 0))  # (2, 4, 2k)
     return xy[0], xy[1]
 
 

@@ -298,7 +298,7 @@ class PassageTracker:
         zx, zy = xy[rows, 0] - self.zone_xy[0], xy[rows, 1] - self.zone_xy[1]
         in_zone = np.sqrt(zx * zx + zy * zy) <= self.zone_radius_m
         stopped = users.speed[rows] < cfg.stop_speed_mps
-        peds = (users.kind == Kind.PEDESTRIAN).nonzero()[0]
+        peds = None  # looked up when a CAV first stops
         dt = self.step_length_s
         for (vid, row), (x_k, y_k), zone_k, stopped_k, ttc_k, drac_k in zip(
                 ego, xy[rows].tolist(), in_zone.tolist(), stopped.tolist(), row_ttc.tolist(), step_drac.tolist()):
@@ -307,8 +307,10 @@ class PassageTracker:
             if zone_k:
                 p.zone_time_s += dt
             if stopped_k:
-                if not p.stopped and math.isnan(p.ped_stop_distance_m) and len(peds):
-                    p.ped_stop_distance_m = self._ped_ahead_distance(users, row, peds)
+                if not p.stopped and math.isnan(p.ped_stop_distance_m):
+                    peds = (users.kind == Kind.PEDESTRIAN).nonzero()[0] if peds is None else peds
+                    if len(peds):
+                        p.ped_stop_distance_m = self._ped_ahead_distance(users, row, peds)
                 p.stop_time_s += dt
             p.stopped = stopped_k
             if ttc_k < p.min_ttc_s:  # a new most critical foe (rare: look it up only then)

@@ -38,7 +38,6 @@ result is the same as testing every point.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, field, replace
 from typing import Sequence

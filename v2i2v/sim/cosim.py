@@ -381,8 +381,11 @@ class CoSimulation:
             api.vehicle.setAcceleration(vid, cmd.accel_mps2, dt)
             lane = users.lane[rows[vid]] if users.lane else ""
             edge, _, index = lane.rpartition("_")
-            if cmd.lane_change and vid not in self.onboard_lc and edge and not lane.startswith(":"):
-                self.onboard_lc[vid] = (edge, int(index) + int(cmd.lane_change))
+            if edge and not lane.startswith(":"):
+                if cmd.lane_change and vid not in self.onboard_lc:
+                    self.onboard_lc[vid] = (edge, int(index) + int(cmd.lane_change))
+                elif not cmd.lane_change and vid in self.onboard_lc and self.onboard_lc[vid][1] != int(index):
+                    self.onboard_lc[vid] = (edge, int(index))  # called off: back to the middle of its lane
             if vid in self.onboard_lc:
                 self._onboard_lane_change(vid, edge, index)
 

@@ -144,6 +144,8 @@ class ConflictMap:
         self.movements: dict[str, Movement] = {}  # first lane -> movement
         self._chain_pos: dict[str, tuple[Movement, int, float]] = {}  # lane -> (movement, index, offset [m])
         self._lane_len: dict[str, float] = {}  # shape length [m]
+        self._lines: dict[str, LineString | None] = {}
+        self._neighbours: dict[str, tuple[str, ...]] = {}
         self._build_movements()
         self.areas: list[ConflictArea] = []
         self.by_lane: dict[str, list[ConflictArea]] = {}
@@ -187,7 +189,8 @@ class ConflictMap:
                 if to_fn == "crossing":
                     lanes = [to_lane]
                     after = to_lane.getOutgoing()[0].getToLane() if to_lane.getOutgoing() else to_lane
-                    crossed = frozenset(getattr(e, "getID", lambda e=e: e)() for e in to_lane.getEdge().getCrossingEdges())
+                    crossed = frozenset(getattr(e, "getID", lambda e=e: e)()
+                                        for e in to_lane.getEdge().getCrossingEdges())
                 elif from_fn == "" and conn.getViaLaneID():
                     lanes = [self.net.getLane(conn.getViaLaneID())]
                     while True:
@@ -296,6 +299,24 @@ class ConflictMap:
 
     # -- paths -------------------------------------------------------------------------------
 
+    def lane_line(self, lane_id: str) -> LineString | None:
+        """A lane's centreline, cached."""
+        if lane_id not in self._lines:
+            lane = self._lane(lane_id)
+            self._lines[lane_id] = _shape_line(lane.getShape()) if lane is not None else None
+        return self._lines[lane_id]
+
+    def neighbours(self, lane_id: str) -> tuple[str, ...]:
+        """The other lanes of a normal lane's edge that vehicles may use."""
+        if lane_id not in self._neighbours:
+            lane = self._lane(lane_id)
+            out: tuple[str, ...] = ()
+            if lane is not None and lane.getEdge().getFunction() == "":
+                out = tuple(x.getID() for x in lane.getEdge().getLanes()
+                            if x.getID() != lane_id and x.allows("passenger"))
+            self._neighbours[lane_id] = out
+        return self._neighbours[lane_id]
+
     def lane_scale(self, lane_id: str) -> float:
         """Shape length over SUMO length of a lane [-] (lane positions -> path distances)."""
         lane = self._lane(lane_id)
@@ -337,7 +358,8 @@ class ConflictMap:
                 cur_alt = min(candidates, key=lambda c: c[:2])[2]
                 conns = [c for c in cur_alt.getOutgoing() if c.getTo().getID() == nxt]
             if len(conns) > 1 and i + 1 < len(edges):
-                onward = [c for c in conns if any(o.getTo().getID() == edges[i + 1] for o in c.getToLane().getOutgoing())]
+                onward = [c for c in conns
+                          if any(o.getTo().getID() == edges[i + 1] for o in c.getToLane().getOutgoing())]
                 conns = onward or conns
             conn = conns[0]
             via = conn.getViaLaneID()
