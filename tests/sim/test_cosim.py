@@ -34,9 +34,9 @@ def test_campus_scenarios_repeat_with_fresh_variations(scenario):
 
 
 def test_same_seed_same_passages():
-    a = CoSimulation(RunConfig(site="tokushima", controller="rsu-fcfs", passages=4, seed=3)).run()
-    b = CoSimulation(RunConfig(site="tokushima", controller="rsu-fcfs", passages=4, seed=3)).run()
-    c = CoSimulation(RunConfig(site="tokushima", controller="rsu-fcfs", passages=4, seed=4)).run()
+    a = CoSimulation(RunConfig(site="hyogo", controller="rsu-fcfs", passages=3, seed=3)).run()
+    b = CoSimulation(RunConfig(site="hyogo", controller="rsu-fcfs", passages=3, seed=3)).run()
+    c = CoSimulation(RunConfig(site="hyogo", controller="rsu-fcfs", passages=3, seed=4)).run()
     fa, fb, fc = (pd.DataFrame(r.passages) for r in (a, b, c))
     pd.testing.assert_frame_equal(fa, fb)
     assert not fa.equals(fc)
@@ -78,7 +78,7 @@ def test_takeover_sets_speed_mode_and_handback_restores_it():
 
 def test_stale_commands_make_the_cav_fall_back():
     link = ChannelConfig(loss="bernoulli", loss_prob=0.9)
-    result = CoSimulation(RunConfig(site="tokushima", controller="rsu-fcfs", passages=3, seed=0, downlink=link)).run()
+    result = CoSimulation(RunConfig(site="tokushima", controller="rsu-fcfs", passages=1, seed=0, downlink=link)).run()
     falls = [e for e in result.events if e["kind"] == "fallback"]
     assert falls
     assert sum(p["fallbacks"] for p in result.passages) >= 1

@@ -444,7 +444,8 @@ class OnboardPlanner:
 
         a = _idm(v, v0, math.inf, 0.0, idm)
         a = min(a, self._speed_limits(path, s_f, v))
-        gap, v_lead = self._leader(ego, s_f, scene)
+        gap, v_lead = self._leader(ego, s_f, scene, (float(truth.xy[i, 0]), float(truth.xy[i, 1])),
+                                   float(truth.width[i]))
         if gap < math.inf:
             a = min(a, _idm(v, v0, gap, v - v_lead, idm))
         stops: list[float] = []  # distances from the front at which it must stand [m]
@@ -484,10 +485,13 @@ class OnboardPlanner:
                 best, speed = pos - scene.length[r] - lane_pos, scene.speed[r]
         return best, speed
 
-    def _leader(self, ego: _EgoPath, s_f: float, scene: _Scene) -> tuple[float, float]:
+    def _leader(self, ego: _EgoPath, s_f: float, scene: _Scene, ego_xy: tuple[float, float],
+                ego_width: float) -> tuple[float, float]:
         """(bumper gap [m], speed along the path [m/s]) of the nearest perceived vehicle ahead on the
-        path: on its lanes, or off them with a footprint overlapping the path and a heading along it
-        (a car changing into its lane, one on a diverging internal lane just ahead); (inf, 0) if none."""
+        path: on its lanes, or off them with a heading along the path and a footprint reaching
+        into its lane or into its own corridor (a car changing into its lane, one on a diverging
+        internal lane just ahead, one squeezing in while the ego is off its lane's centre);
+        (inf, 0) if none."""
         path, p = ego.path, self.params
         best, speed = math.inf, 0.0
         occupancy = scene.occupancy
@@ -505,15 +509,17 @@ class OnboardPlanner:
         if not rows:
             return best, speed
         line = ego.line
-        xy = np.array([(scene.x[r], scene.y[r]) for r in rows])  # (c, 2)
-        rel = xy[:, None, :] - line.a[None]  # (c, m, 2)
-        t = np.clip((rel * line.d[None]).sum(-1) / line.length ** 2, 0.0, 1.0)  # (c, m)
+        xy = np.array([(scene.x[r], scene.y[r]) for r in rows] + [ego_xy])  # (c + 1, 2), the ego last
+        rel = xy[:, None, :] - line.a[None]  # (c + 1, m, 2)
+        t = np.clip((rel * line.d[None]).sum(-1) / line.length ** 2, 0.0, 1.0)  # (c + 1, m)
         off = rel - t[..., None] * line.d[None]
         dist = np.hypot(off[..., 0], off[..., 1])
-        seg = dist.argmin(axis=1)  # (c,)
-        c = np.arange(len(rows))
+        seg = dist.argmin(axis=1)  # (c + 1,)
+        c = np.arange(len(xy))
         s_proj = line.s0[seg] + t[c, seg] * line.length[seg]
-        lat = dist[c, seg]
+        # signed lateral offset from the path's centreline, positive to its left [m]
+        lat = np.sign(line.d[seg, 0] * off[c, seg, 1] - line.d[seg, 1] * off[c, seg, 0]) * dist[c, seg]
+        lat_ego = float(lat[-1])
         for k, r in enumerate(rows):
             ahead = float(s_proj[k]) - s_f
             if ahead <= 0.0:
@@ -521,8 +527,10 @@ class OnboardPlanner:
             turn = (scene.heading[r] - float(line.angle[seg[k]]) + math.pi) % (2 * math.pi) - math.pi
             if abs(turn) > p.aligned_rad:
                 continue
-            if float(lat[k]) > (scene.width[r] + ego.lane_width) / 2.0 - p.overlap_margin_m:
-                continue  # not (yet) reaching into its lane
+            lat_k = float(lat[k])
+            if (abs(lat_k) > (scene.width[r] + ego.lane_width) / 2.0 - p.overlap_margin_m
+                    and abs(lat_k - lat_ego) > (scene.width[r] + ego_width) / 2.0 + p.overlap_margin_m):
+                continue  # neither reaching into its lane nor into its own corridor
             gap = ahead - scene.length[r] / 2.0
             if gap < best:
                 best, speed = gap, scene.speed[r] * math.cos(turn)

@@ -30,7 +30,7 @@ from v2i2v.controllers.kinematics import (
     IDMParams, accel_to_arrive, accel_to_stop, arrival_speed, idm_accel, stopping_distance, travel_time,
 )
 from v2i2v.sites.conflicts import ConflictMap, LanePath, conflict_map
-from v2i2v.world import Kind, RoadUsers
+from v2i2v.world import Kind, RoadUsers, footprints
 
 _STOP_STATES = frozenset("ru")
 _YELLOW_STATES = frozenset("yY")
@@ -357,8 +357,9 @@ class FCFSController(Controller):
                 ahead = pos * path.scales[0] - s_f
                 if r == i or ahead <= 0.0 or ahead - float(view.length[r]) > self.config.lookahead_m:
                     continue
-                reach = (float(view.width[i]) + float(view.width[r])) / 2.0 + 0.2
-                if line.distance(shapely.points(view.xy[r])) < reach:
+                corners = footprints(view.xy[r:r + 1], view.heading[r:r + 1], view.length[r:r + 1],
+                                     view.width[r:r + 1])[0]
+                if shapely.distance(line, shapely.points(corners)).min() < float(view.width[i]) / 2.0 + 0.3:
                     gap = ahead - float(view.length[r])
                     if gap < best:
                         best, speed = gap, float(view.speed[r])
@@ -386,7 +387,9 @@ class FCFSController(Controller):
                     own = float(view.lane_pos[plan.row]) * self.map.lane_scale(lane) - up
                 if m_front <= own:
                     continue
-                gap = m_front - m.length - own
+                # Keep a standstill gap more than car-following would, so the merger's new
+                # follower gap is clearly acceptable.
+                gap = m_front - m.length - own - self.idm.min_gap_m
                 if gap <= 0.5:  # alongside: drop back
                     plan.yield_decel = max(plan.yield_decel, cav.decel_mps2)
                 elif gap < plan.leader_gap:

@@ -390,20 +390,24 @@ class CoSimulation:
                 self._onboard_lane_change(vid, edge, index)
 
     def _onboard_lane_change(self, vid: str, edge: str, index: str) -> None:
-        """Carry a commanded lane change through: move to the target lane, then centre in it
-        (the sublane model leaves a car where its manoeuvre ended under lane-change mode 0)."""
-        api, dt = self.sim.api, self.config.step_length_s
+        """Carry a commanded lane change through, as a lateral move to the target lane's centre
+        (``changeSublane``: a standing car that ``changeLane`` leaves stuck still moves), then
+        centre the car in its new lane (the sublane model leaves it where the move ended)."""
+        api = self.sim.api
         target_edge, target = self.onboard_lc[vid]
         if edge != target_edge:
             del self.onboard_lc[vid]
-        elif int(index) != target:
-            api.vehicle.changeLane(vid, target, dt)
+            return
+        lat = api.vehicle.getLateralLanePosition(vid)
+        here = int(index)
+        if here != target:  # lateral offsets grow towards the higher lane index
+            net = self.site.net
+            half = (net.getLane(f"{edge}_{here}").getWidth() + net.getLane(f"{edge}_{target}").getWidth()) / 2.0
+            api.vehicle.changeSublane(vid, math.copysign(half, target - here) - lat)
+        elif abs(lat) > 0.05:
+            api.vehicle.changeSublane(vid, -lat)
         else:
-            lat = api.vehicle.getLateralLanePosition(vid)
-            if abs(lat) > 0.05:
-                api.vehicle.changeSublane(vid, -lat)
-            else:
-                del self.onboard_lc[vid]
+            del self.onboard_lc[vid]
 
     def _first_seen(self, vid: str) -> dict[str, float]:
         """When the CAV's own sensor and the RSU first saw the passage's most critical foe [s]; NaN if never."""
