@@ -72,6 +72,7 @@ def simulate(
     loss_model: str = typer.Option("bernoulli", "--loss-model", help="bernoulli or bursty (Gilbert-Elliott)."),
     hold: float = typer.Option(0.3, "--hold", help="Command hold time before the CAV falls back [s]."),
     warmup: float = typer.Option(0.0, "--warmup", help="CAVs departing before this time are not logged [s]."),
+    max_sim_time: Optional[float] = typer.Option(None, "--max-sim-time", help="Stop after this much simulated time [s] (default 300 s per passage)."),
     sumo_option: list[str] = typer.Option([], "--sumo-option", help='Extra SUMO options, e.g. "--fcd-output fcd.xml" (repeatable).'),
     gui: bool = typer.Option(False, "--gui", help="Open sumo-gui (needs a display)."),
     overwrite: bool = typer.Option(False, "--overwrite", help="Replace a run already in --out."),
@@ -98,6 +99,7 @@ def simulate(
         config = RunConfig(site=site, controller=controller, passages=passages, seed=seed, scenario=scenario,
                            scenario_pedestrian=pedestrian, step_length_s=step_length,
                            decision_interval_s=interval, warmup_s=warmup, radius_m=radius, downlink=link,
+                           max_sim_time_s=max_sim_time,
                            sumo_options=list(sumo_option), gui=gui,
                            perception_picture=str(out / "perception.png") if show_perception else None)
         cosim = CoSimulation(config)
@@ -138,6 +140,7 @@ def evaluate(
     scenario: Optional[str] = typer.Option(None, "--scenario", help="Scripted scenario (campus)."),
     pedestrian: bool = typer.Option(True, "--pedestrian/--no-pedestrian", help="Include the scenario's pedestrian."),
     workers: int = typer.Option(2, "--workers", help="Parallel processes (libsumo: one simulation per process)."),
+    max_sim_time: Optional[float] = typer.Option(None, "--max-sim-time", help="Stop a run after this much simulated time [s] (default 300 s per passage)."),
     out: Path = typer.Option(Path("runs/eval"), "--out", help="Output folder."),
     overwrite: bool = typer.Option(False, "--overwrite", help="Replace runs already in --out."),
 ) -> None:
@@ -157,7 +160,8 @@ def evaluate(
         site_list = [s.strip() for s in sites_.split(",") if s.strip()]
         for s in site_list:
             load_site(s)
-        base = RunConfig(site=site_list[0], passages=passages, scenario=scenario, scenario_pedestrian=pedestrian)
+        base = RunConfig(site=site_list[0], passages=passages, scenario=scenario, scenario_pedestrian=pedestrian,
+                         max_sim_time_s=max_sim_time)
         jobs = jobs_for(base, site_list, [c.strip() for c in controllers.split(",") if c.strip()],
                         parse_seeds(seeds), out)
         for job in jobs:

@@ -413,7 +413,7 @@ def ramp(tmp_path_factory) -> Site:
 def test_cav_changes_into_a_free_lane_and_waits_for_a_gap(ramp):
     ctrl = FCFSController()
     ctrl.reset(ControlContext(site=ramp, step_length_s=DT, cav_routes={"a": ramp.route("r")}))
-    free = ctrl.act(snapshot(ramp, [dict(id="a", lane="acc_0", pos=20.0, speed=10.0)]), ["a"])
+    free = ctrl.act(snapshot(ramp, [dict(id="a", lane="acc_0", pos=20.0, speed=10.0)]), ["a"])  # 40 m before its end
     assert free["a"].lane_change == 1
     for pos, expect_braking in [(20.0, False), (50.0, True)]:
         ctrl = FCFSController()

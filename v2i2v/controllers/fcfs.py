@@ -49,6 +49,7 @@ class FCFSConfig:
     ped_min_speed_mps: float = 0.5  # slowest walking speed assumed for a moving pedestrian [m/s]
     ped_standing_mps: float = 0.2  # slower, a pedestrian on a crossing may go either way: holds all of it [m/s]
     lane_change_s: float = 3.0  # a lane change takes this long (3.25 m at SUMO's 1 m/s lateral speed) [s]
+    lane_change_within_m: float = 45.0  # a lane that ends is left in its last stretch this long [m]
     hdv_exit_accel_mps2: float = 1.0  # acceleration assumed when predicting when an HDV clears an area [m/s^2]
     max_iterations: int = 30  # slot search steps before falling back to "after everything" [-]
 
@@ -459,8 +460,9 @@ class FCFSController(Controller):
             safe = idm_accel(lag_v, max(lag_v, plan.v_max), lag_gap, lag_v - v, self.idm) >= -cav.decel_mps2
         # room to finish before the lane ends (a standing car slides over where it stands)
         room = v * self.config.lane_change_s < plan.lane_end - self.config.stop_margin_m or v < 0.1
-        plan.merge = (target, front, lane_pos)
-        if self._lc.get(plan.vid) == target or (safe and room):
+        due = plan.lane_end <= self.config.lane_change_within_m
+        plan.merge = (target, front, lane_pos) if due else None
+        if self._lc.get(plan.vid) == target or (safe and room and due):
             self._lc[plan.vid] = target
             plan.lane_change = direction
             if lead_gap < plan.leader_gap:
