@@ -86,7 +86,8 @@ def planner_for(site: Site, signal_state=None) -> OnboardPlanner:
 
 def test_scalar_idm_is_the_kinematics_idm():
     p = planner_for(load_site("campus")).idm
-    for v, v0, gap, dv in [(5.0, 5.56, 15.5, 2.0), (0.0, 13.9, 3.0, 0.0), (12.0, 13.9, math.inf, 0.0), (8.0, 8.3, 0.5, 8.0)]:
+    cases = [(5.0, 5.56, 15.5, 2.0), (0.0, 13.9, 3.0, 0.0), (12.0, 13.9, math.inf, 0.0), (8.0, 8.3, 0.5, 8.0)]
+    for v, v0, gap, dv in cases:
         assert _idm(v, v0, gap, dv, p) == pytest.approx(idm_accel(v, v0, gap, dv, p), rel=1e-9, abs=1e-9)
 
 

@@ -84,7 +84,8 @@ def test_the_rsu_sees_the_pedestrian_before_cav1s_own_lidar_does(crossing_runs):
 
 def test_cav1_sees_the_pedestrian_only_once_past_the_building_corner(crossing_runs):
     run = crossing_runs["autoware"]
-    ped_checks = [(seen, geom) for sensor, target, seen, geom in run["checks"] if sensor == "cav1" and target == "ped1.r1"]
+    ped_checks = [(seen, geom) for sensor, target, seen, geom in run["checks"]
+                  if sensor == "cav1" and target == "ped1.r1"]
     seen = [s for s, _ in ped_checks]
     assert not seen[0] and seen[-1]  # hidden at first, seen in the end
     assert all(s == g for s, g in ped_checks)  # and exactly when the geometry says so

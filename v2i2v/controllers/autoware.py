@@ -120,15 +120,15 @@ class AutowareParams:
     follow_up_minor_near_turn_s: float = 3.3  # [s]
     follow_up_minor_through_s: float = 4.0  # [s]
     follow_up_minor_far_turn_s: float = 3.5  # [s]
-    pass_margin_s: float = 1.0  # time kept between one road user leaving a conflict area and the other entering it [s]
-    foe_standstill_mps: float = 0.5  # a foe slower than this outside the area is waiting: it is not predicted to come [m/s]
+    pass_margin_s: float = 1.0  # time between one road user leaving a conflict area and the other entering it [s]
+    foe_standstill_mps: float = 0.5  # a foe slower than this outside the area waits: not predicted to come [m/s]
     foe_exit_speed_mps: float = 1.0  # slowest speed assumed for a foe inside an area to leave it [m/s]
-    foe_commit_decel_mps2: float = 4.0  # a foe that would need more than this to stop before its stop line is committed [m/s^2]
-    max_plan_decel_mps2: float = 4.5  # hardest braking the CAV plans to stop for a vehicle conflict (else it goes on) [m/s^2]
+    foe_commit_decel_mps2: float = 4.0  # a foe needing more than this to stop before its line is committed [m/s^2]
+    max_plan_decel_mps2: float = 4.5  # hardest braking it plans for a vehicle conflict (else it goes on) [m/s^2]
     stop_margin_m: float = 0.5  # distance kept before a stop line or a conflict area [m]
     stop_sign_reach_m: float = 3.0  # a stop this close to a stop line counts as the stop sign's stop [m]
     stop_duration_s: float = 1.0  # how long the CAV stands at a stop sign before it may go [s]
-    patience_s: float = 10.0  # after waiting this long at a conflict the critical gap drops to the follow-up headway [s]
+    patience_s: float = 10.0  # after waiting this long at a conflict its critical gap drops to the follow-up [s]
     deadlock_s: float = 20.0  # after waiting this long with nobody in the conflict area it creeps in [s]
     creep_speed_mps: float = 1.388  # speed of that creep [m/s]
     # pedestrians
@@ -148,7 +148,7 @@ class AutowareParams:
     lc_lookback_m: float = 80.0  # followers in the target lane are looked for this far back [m]
     lc_duration_s: float = 3.0  # a lane change takes this long (a 3.25 m lane at SUMO's 1 m/s lateral speed) [s]
     # leaders off the path's lanes (a car half in its lane, one on a diverging internal lane)
-    overlap_margin_m: float = 0.1  # a vehicle reaching this far into its lane is in its way [m]
+    overlap_margin_m: float = 0.3  # lateral clearance it keeps to a vehicle beside its corridor [m]
     aligned_rad: float = 0.785  # a vehicle heading within this of the path is a leader, not a crossing foe [rad]
 
 
@@ -226,7 +226,6 @@ class _EgoPath:
     lane_change: tuple[str, int, float] | None  # (target lane, direction, end of the current lane [m])
     line: _PathLine
     edge: str  # edge of the first lane
-    lane_width: float  # width of the first lane [m]
 
 
 class OnboardPlanner:
@@ -317,7 +316,7 @@ class OnboardPlanner:
                 if span is not None:
                     peds.append(_PedArea(k, ci, s_in, s_out, span[0], span[1]))
             ego = _EgoPath(path, frozenset(path.lanes), entries, tuple(peds), self._lane_change_of(path),
-                           self._line_of(path), lane.rpartition("_")[0], self.map.net.getLane(lane).getWidth())
+                           self._line_of(path), lane.rpartition("_")[0])
         self._ego_paths[key] = ego
         return ego
 
@@ -488,10 +487,9 @@ class OnboardPlanner:
     def _leader(self, ego: _EgoPath, s_f: float, scene: _Scene, ego_xy: tuple[float, float],
                 ego_width: float) -> tuple[float, float]:
         """(bumper gap [m], speed along the path [m/s]) of the nearest perceived vehicle ahead on the
-        path: on its lanes, or off them with a heading along the path and a footprint reaching
-        into its lane or into its own corridor (a car changing into its lane, one on a diverging
-        internal lane just ahead, one squeezing in while the ego is off its lane's centre);
-        (inf, 0) if none."""
+        path: on its lanes, or off them with a heading along the path and a footprint within
+        ``overlap_margin_m`` of the ego's own corridor (a car changing into its lane, one on a
+        diverging internal lane just ahead); (inf, 0) if none."""
         path, p = ego.path, self.params
         best, speed = math.inf, 0.0
         occupancy = scene.occupancy
@@ -527,10 +525,8 @@ class OnboardPlanner:
             turn = (scene.heading[r] - float(line.angle[seg[k]]) + math.pi) % (2 * math.pi) - math.pi
             if abs(turn) > p.aligned_rad:
                 continue
-            lat_k = float(lat[k])
-            if (abs(lat_k) > (scene.width[r] + ego.lane_width) / 2.0 - p.overlap_margin_m
-                    and abs(lat_k - lat_ego) > (scene.width[r] + ego_width) / 2.0 + p.overlap_margin_m):
-                continue  # neither reaching into its lane nor into its own corridor
+            if abs(float(lat[k]) - lat_ego) > (scene.width[r] + ego_width) / 2.0 + p.overlap_margin_m:
+                continue  # clear of its corridor: it can pass (a car squeezing at a lane's end lets it)
             gap = ahead - scene.length[r] / 2.0
             if gap < best:
                 best, speed = gap, scene.speed[r] * math.cos(turn)

@@ -386,6 +386,8 @@ class CoSimulation:
                     self.onboard_lc[vid] = (edge, int(index) + int(cmd.lane_change))
                 elif not cmd.lane_change and vid in self.onboard_lc and self.onboard_lc[vid][1] != int(index):
                     self.onboard_lc[vid] = (edge, int(index))  # called off: back to the middle of its lane
+                elif tick and vid not in self.onboard_lc and abs(api.vehicle.getLateralLanePosition(vid)) > 0.1:
+                    self.onboard_lc[vid] = (edge, int(index))  # off its lane's centre (say after an RSU-driven change)
             if vid in self.onboard_lc:
                 self._onboard_lane_change(vid, edge, index)
 
