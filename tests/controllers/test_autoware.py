@@ -224,3 +224,14 @@ def test_onboard_driven_runs_are_reproducible():
 
     a, b = (CoSimulation(RunConfig(site="campus", controller="autoware", passages=2, seed=5)).run() for _ in range(2))
     pd.testing.assert_frame_equal(pd.DataFrame(a.passages), pd.DataFrame(b.passages))
+
+
+def test_does_not_enter_a_junction_it_could_not_clear(campus):
+    """A leader standing just past the junction would leave it on the crosswalks: it waits at the line."""
+    exit_lane = "s_out_1"
+    stuck = vehicle(campus, "stuck", exit_lane, 4.0, 0.0)
+    reached, speed = drive(planner_for(campus), campus, "n_s", "n_in_1", 80.0, 5.0, [stuck], seconds=10.0)
+    assert speed < 0.05 and reached < STOP_LINE
+    room = vehicle(campus, "far", exit_lane, 40.0, 0.0)  # standing far enough past the junction
+    reached, _ = drive(planner_for(campus), campus, "n_s", "n_in_1", 80.0, 5.0, [room], seconds=10.0)
+    assert reached > STOP_LINE + 5.0

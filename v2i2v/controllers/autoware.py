@@ -131,6 +131,8 @@ class AutowareParams:
     patience_s: float = 10.0  # after waiting this long at a conflict its critical gap drops to the follow-up [s]
     deadlock_s: float = 20.0  # after waiting this long with nobody in the conflict area it creeps in [s]
     creep_speed_mps: float = 1.388  # speed of that creep [m/s]
+    stuck_speed_mps: float = 0.833  # a leader slower than this just past a junction is stuck [m/s]
+    stuck_room_m: float = 5.0  # it enters a junction only with this much room behind a stuck leader past it [m]
     # pedestrians
     ped_reach_m: float = 2.0  # a pedestrian this close to a crosswalk and walking onto it is crossing [m]
     ped_radius_m: float = 0.5  # a pedestrian's extent along the crosswalk [m]
@@ -138,6 +140,7 @@ class AutowareParams:
     ped_standing_mps: float = 0.28  # slower than this a pedestrian on a crosswalk may go either way [m/s]
     ped_stop_buffer_m: float = 1.0  # distance kept before a crosswalk it stops for [m]
     ped_pass_margin_s: float = 1.5  # time kept between the CAV and a pedestrian at a crosswalk area [s]
+    ped_hold_speed_mps: float = 2.0  # slower than this on a crosswalk it holds still for walking pedestrians [m/s]
     ped_horizon_s: float = 30.0  # a standing pedestrian holds its crosswalk this long ahead [s]
     # signals
     yellow_decel_mps2: float = 2.5  # at yellow it stops if it can with this deceleration or less [m/s^2]
@@ -221,7 +224,7 @@ class _EgoPath:
 
     path: LanePath
     lanes: frozenset[str]
-    entries: tuple[tuple[float, str, bool], ...]  # (stop line [m], first internal lane, stop sign)
+    entries: tuple[tuple[float, str, bool, float], ...]  # (stop line [m], first internal lane, stop sign, exit [m])
     ped_areas: tuple[_PedArea, ...]
     lane_change: tuple[str, int, float] | None  # (target lane, direction, end of the current lane [m])
     line: _PathLine
@@ -305,7 +308,8 @@ class OnboardPlanner:
         path = self.map.path(route.edges, lane)
         ego = None
         if path is not None:
-            entries = tuple((s, mv, mv in self._stop_sign) for s, mv in path.entries)
+            entries = tuple((s, mv, mv in self._stop_sign, s + self.map.movements[mv].line.length)
+                            for s, mv in path.entries)
             peds = []
             for k, s_in, s_out in path.areas:
                 area = self.map.areas[k]
@@ -448,7 +452,7 @@ class OnboardPlanner:
         if gap < math.inf:
             a = min(a, _idm(v, v0, gap, v - v_lead, idm))
         stops: list[float] = []  # distances from the front at which it must stand [m]
-        self._signals_and_signs(ego, s_f, v, now, mem, stops)
+        self._stop_lines(ego, s_f, v, length, (gap, v_lead), now, mem, stops)
         lc = 0
         if ego.lane_change is not None:
             lc, a_lc = self._lane_change(ego, s_f, v, length, v0, scene, lane_pos, mem)
@@ -456,7 +460,8 @@ class OnboardPlanner:
         else:
             mem.lc_target = None
         a = min(a, self._pedestrians(ego, s_f, v, length, v0, scene, now, stops))
-        creep = self._conflicts(ego, s_f, v, length, v0, scene, now, mem, stops)
+        a_conf, creep = self._conflicts(ego, s_f, v, length, v0, scene, now, mem, stops)
+        a = min(a, a_conf)
         for d in stops:
             a = min(a, self._stop_accel(v, v0, d))
         if creep:
@@ -540,15 +545,24 @@ class OnboardPlanner:
             a = min(a, -v * v / (2.0 * max(d, 0.05)))
         return a
 
-    def _signals_and_signs(self, ego: _EgoPath, s_f: float, v: float, now: float, mem: _Memory,
-                           stops: list[float]) -> None:
+    def _stop_lines(self, ego: _EgoPath, s_f: float, v: float, length: float, leader: tuple[float, float],
+                    now: float, mem: _Memory, stops: list[float]) -> None:
+        """Stops at the next stop lines: red (or yellow it can stop for), a stop sign's full stop,
+        and a stuck leader just past the junction that leaves it no room to clear it."""
         p = self.params
-        for s_e, movement, stop_sign in ego.entries:
+        first = True
+        for s_e, movement, stop_sign, s_exit in ego.entries:
             if s_e - s_f <= 0.0:
                 continue
             d = s_e - s_f - p.stop_margin_m
             if d > p.lookahead_m:
                 break
+            gap, v_lead = leader
+            if (first and v_lead < p.stuck_speed_mps and s_f + gap < s_exit + length + p.stuck_room_m
+                    and stopping_distance(v, self.b_plan) < d + p.stop_margin_m):
+                stops.append(d)  # it would be left standing in the junction
+                return
+            first = False
             state = self._signal(movement, now)
             if state in _RED and stopping_distance(v, self.b_emergency) < d + p.stop_margin_m:
                 stops.append(d)
@@ -630,8 +644,9 @@ class OnboardPlanner:
         r, reach = p.ped_radius_m, p.ped_reach_m
         for pa in ego.ped_areas:
             d_in, d_out = pa.ego_in - s_f, pa.ego_out - s_f + length
-            if d_out <= 0.0 or d_in <= 0.0:
-                continue  # passed, or already on it: stopping there helps nobody
+            on_it = d_in <= 0.0
+            if d_out <= 0.0 or (on_it and v >= p.ped_hold_speed_mps):
+                continue  # passed, or on it at speed: stopping there helps nobody
             if d_in > p.lookahead_m:
                 break
             x0, y0, ux, uy, c_len, c_w = self._crossing_geom[pa.crossing]
@@ -648,6 +663,8 @@ class OnboardPlanner:
                 vs = scene.speed[j] * (math.cos(h) * ux + math.sin(h) * uy)
                 on = scene.lane[j] == c_lane or (lat <= c_w / 2 and 0.0 <= s <= c_len)
                 if on and (scene.speed[j] < p.ped_standing_mps or abs(vs) < 0.1):
+                    if on_it:
+                        continue  # standing by a car already on the crosswalk: it waits for the car
                     blocked = True  # standing on the crosswalk: may step either way
                     break
                 if not on:
@@ -665,13 +682,15 @@ class OnboardPlanner:
                         continue
                     t_a, t_b = max(0.0, s - pa.c_out - r) / vp, (s - pa.c_in + r) / vp
                 if times is None:
-                    times = (travel_time(d_in, v, self.a_max, v0), travel_time(d_out, v, self.a_max, v0))
+                    times = (travel_time(max(d_in, 0.0), v, self.a_max, v0), travel_time(d_out, v, self.a_max, v0))
                 if times[1] + p.ped_pass_margin_s <= t_a or times[0] >= t_b + p.ped_pass_margin_s:
                     continue
                 blocked = True
                 break
             if not blocked:
                 continue
+            if on_it:
+                return -min(self.b_plan, v / 0.2)  # slow on the crosswalk: let them pass
             d_stop = d_in - p.ped_stop_buffer_m
             if stopping_distance(v, self.b_emergency) > d_in:
                 return -self.b_emergency  # too close to stop before it: brake as hard as it can
@@ -684,19 +703,21 @@ class OnboardPlanner:
     # -- vehicle conflicts ----------------------------------------------------------------------
 
     def _conflicts(self, ego: _EgoPath, s_f: float, v: float, length: float, v0: float, scene: _Scene,
-                   now: float, mem: _Memory, stops: list[float]) -> bool:
+                   now: float, mem: _Memory, stops: list[float]) -> tuple[float, bool]:
         """Gap acceptance at the path's conflict areas: adds the stop it needs to ``stops``; returns
-        whether it should creep in instead (it has waited ``deadlock_s`` with nobody in the area)."""
+        (an emergency braking bound, whether it should creep in instead: it has waited
+        ``deadlock_s`` with nobody in the area)."""
         p = self.params
         path = ego.path
         if not len(path.areas) or path.last_out - s_f + length <= 0.0 or path.first_in - s_f > p.lookahead_m:
             mem.wait_since = None
-            return False
+            return math.inf, False
         waited = now - mem.wait_since if mem.wait_since is not None else 0.0
         impatient = waited >= p.patience_s
         ego_times: dict[int, tuple[float, float]] = {}
         blocked_at, blocked_entry = math.inf, -math.inf  # the first area it must not enter now [m, path]
         blocked_areas: list[int] = []
+        blocked_by_committed = False
         speeds, lengths = scene.speed, scene.length
         for lane, items in scene.occupancy.items():
             if lane in ego.lanes:
@@ -749,24 +770,31 @@ class OnboardPlanner:
                             continue  # the ego is through before the foe comes
                         blocked_at, blocked_entry = sh.ego_in, sh.ego_entry
                         blocked_areas.append(sh.area)
+                        blocked_by_committed = committed
         if blocked_at == math.inf:
             mem.wait_since = None
-            return False
+            return math.inf, False
         # Stop at the stop line if it is still ahead, else just before the area.
         stop_s = blocked_entry if blocked_entry > s_f else blocked_at
         d_stop = stop_s - s_f - p.stop_margin_m
-        if blocked_at - s_f <= 0.0 or stopping_distance(v, self.b_plan) > d_stop + p.stop_margin_m:
+        if blocked_at - s_f <= 0.0:
             mem.wait_since = None
-            return False  # inside, or past the point of no return: go on
+            return math.inf, False  # inside: go on
+        if stopping_distance(v, self.b_plan) > d_stop + p.stop_margin_m:
+            mem.wait_since = None
+            d_area = blocked_at - s_f - p.stop_margin_m
+            if blocked_by_committed and stopping_distance(v, self.b_emergency) <= d_area:
+                return -v * v / (2.0 * max(d_area, 0.1)), False  # a foe already coming in: emergency stop
+            return math.inf, False  # past the point of no return: go on
         if v < _STANDSTILL_MPS:
             if mem.wait_since is None:
                 mem.wait_since = now
         elif v > 2.0 * p.creep_speed_mps:
             mem.wait_since = None
         if waited >= p.deadlock_s and not self._occupied(blocked_areas, scene):
-            return True
+            return math.inf, True
         stops.append(d_stop)
-        return False
+        return math.inf, False
 
     def _occupied(self, areas: list[int], scene: _Scene) -> bool:
         """Whether a perceived vehicle's footprint centre is within 1 m of one of ``areas``."""
