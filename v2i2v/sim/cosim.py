@@ -175,6 +175,7 @@ class CoSimulation:
         self.collided: set[str] = set()
         self.latest: dict[str, Any] = {}  # CAV id -> last delivered command message
         self.falling_back: set[str] = set()
+        self._lane_change_done: dict[str, Any] = {}  # CAV id -> command whose lane change was issued
         self.aborted = 0
         self.steps = 0
         self._picture_pending = cfg.perception_picture is not None and self.twin is not None
@@ -274,6 +275,7 @@ class CoSimulation:
         done = []
         for vid in gone:
             self.latest.pop(vid, None)
+            self._lane_change_done.pop(vid, None)
             self.falling_back.discard(vid)
             if vid in self.logged:
                 row = self._finish(vid)
@@ -305,7 +307,9 @@ class CoSimulation:
                 continue
             self.falling_back.discard(vid)
             api.vehicle.setAcceleration(vid, msg.payload.accel_mps2, dt)
-            if msg.payload.lane_change:
+            if msg.payload.lane_change and self._lane_change_done.get(vid) is not msg:
+                # once per command: a held command must not move the car a second lane
+                self._lane_change_done[vid] = msg
                 api.vehicle.changeLaneRelative(vid, int(msg.payload.lane_change), dt)
 
     def _finish(self, vid: str) -> dict[str, Any] | None:
