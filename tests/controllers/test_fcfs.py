@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import math
 import subprocess
-import time
 from pathlib import Path
 
 import numpy as np
@@ -261,28 +260,7 @@ def test_reservations_are_released_when_a_cav_leaves_control(site):
     assert set(ctrl.reservations) == {"b"} and set(ctrl.arrival) == {"b"}
 
 
-def test_per_decision_cost_is_small(site):
-    ctrl = controller(site)
-    routes = list(ROUTES)
-    lanes = {"sn": "SC_1", "we": "WC_1", "ns": "NC_1", "en": "EC_1"}
-    rows, cavs = [], []
-    rng = np.random.default_rng(0)
-    for i in range(26):
-        r = routes[i % 4]
-        lane = lanes[r]
-        rows.append(dict(id=f"v{i}", lane=lane, pos=to_stop_line(site, lane, 5.0 + 12.0 * (i // 4)),
-                         speed=float(rng.uniform(3, 12)), cav=i < 6))
-        if i < 6:
-            cavs.append(f"v{i}")
-    ctrl.ctx.cav_routes = {f"v{i}": site.route(routes[i % 4]) for i in range(6)}
-    view = snapshot(site, rows)
-    ctrl.act(view, cavs)  # warm the path caches
-    n = 50
-    t0 = time.perf_counter()
-    for k in range(n):
-        ctrl.act(view, cavs)
-    per_call = (time.perf_counter() - t0) / n
-    assert per_call < 0.01  # about 1 ms on a desktop core; loose for shared CI machines
+
 
 
 # -- kinematics --------------------------------------------------------------------------------

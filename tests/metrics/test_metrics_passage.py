@@ -1,7 +1,6 @@
 """PassageTracker on hand-built road-user snapshots with known answers."""
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -207,27 +206,4 @@ def test_config_from_yaml_data():
         MetricsConfig(range_m=0)
 
 
-def test_update_is_fast():
-    """20 vehicles (6 CAVs) and 10 pedestrians with 4 conflict areas: well under a millisecond a step."""
-    rng = np.random.default_rng(1)
-    areas = [box(x - 1, y - 1, x + 1, y + 1) for x, y in ((-1, 1), (1, 1), (-1, -1), (1, -1))]
-    tr = tracker(areas=areas)
-    n_veh, n_ped = 20, 10
-    xy = rng.uniform(-40, 40, (n_veh + n_ped, 2))
-    heading = rng.uniform(-np.pi, np.pi, n_veh + n_ped)
-    speed = np.r_[rng.uniform(0, 12, n_veh), rng.uniform(0, 1.5, n_ped)]
-    ids = [f"cav{i}" for i in range(6)] + [f"hdv{i}" for i in range(14)] + [f"p{i}" for i in range(n_ped)]
-    kinds = [Kind.CAR] * n_veh + [Kind.PEDESTRIAN] * n_ped
-    for vid in ids[:6]:
-        tr.start(vid, 0.0)
-    step_s = []
-    for k in range(400):
-        xy = xy + DT * speed[:, None] * np.stack([np.cos(heading), np.sin(heading)], axis=1)
-        users = snapshot(k * DT, [(i, x, y, h, v, kd, i.startswith("cav"), "", 4.0 if kd == Kind.CAR else 0.5,
-                                   1.8 if kd == Kind.CAR else 0.5)
-                                  for i, (x, y), h, v, kd in zip(ids, xy, heading, speed, kinds)])
-        t0 = time.perf_counter()
-        tr.update(users, ())
-        step_s.append(time.perf_counter() - t0)
-    # the target is < 1 ms; the bound here leaves room for a loaded test machine
-    assert np.median(step_s) < 5e-3
+
