@@ -192,9 +192,9 @@ def test_stands_at_a_stop_sign_before_going():
 def test_changes_lanes_off_the_acceleration_lane_into_a_safe_gap_only():
     site = load_site("hyogo")
     route = site.route("ramp")
-    ego = vehicle(site, "ego", "accel_1", 10.0, 12.0, cav=True)
+    ego = vehicle(site, "ego", "accel_1", 10.0, 10.0, cav=True)
     assert planner_for(site).plan("ego", users([ego]), users([]), route).lane_change == +1
-    beside = vehicle(site, "car", "accel_2", 12.0, 12.0)
+    beside = vehicle(site, "car", "accel_2", 12.0, 10.0)
     cmd = planner_for(site).plan("ego", users([ego, beside]), users([beside]), route)
     assert cmd.lane_change == 0
     hidden = planner_for(site).plan("ego", users([ego, beside]), users([]), route)

@@ -54,6 +54,14 @@ ONBOARD_SPEED_MODE = 32
 """SUMO speed mode of a CAV its onboard planner drives: every safety check off."""
 ONBOARD_LANE_CHANGE_MODE = 0
 """SUMO lane-change mode of a CAV its onboard planner drives: no lane change of SUMO's own."""
+ONBOARD_LATERAL_LIMITS = {
+    "laneChangeModel.lcMaxSpeedLatStanding": "0",
+    "laneChangeModel.lcMaxSpeedLatFactor": "0.3",
+}
+"""SUMO sublane parameters of such a CAV: it moves sideways no faster than 0.3 times its speed
+(and not at all standing), as a car steers. Without them a commanded lateral move runs at the
+full lateral speed whatever the speed, and a car that moved sideways at a crawl keeps the
+steep angle SUMO gave it after it stops."""
 
 _RED = frozenset("ru")
 _YELLOW = frozenset("yY")
@@ -147,9 +155,9 @@ class AutowareParams:
     # lane changes (MOBIL safety)
     lc_safe_decel_mps2: float = 4.0  # neither the CAV nor its new follower may need to brake harder [m/s^2]
     lc_min_gap_m: float = 2.0  # bumper gaps to the new leader and follower at least [m]
-    lc_end_margin_m: float = 1.0  # it stops this far before the end of a lane it must leave [m]
+    lc_end_margin_m: float = 12.0  # it waits this far before the end of a lane it must leave (room to roll) [m]
     lc_lookback_m: float = 80.0  # followers in the target lane are looked for this far back [m]
-    lc_duration_s: float = 3.0  # a lane change takes this long (a 3.25 m lane at SUMO's 1 m/s lateral speed) [s]
+    lc_duration_s: float = 3.5  # a lane change takes this long (3.25 m at 1 m/s lateral, or 0.3 times the speed) [s]
     # leaders off the path's lanes (a car half in its lane, one on a diverging internal lane)
     overlap_margin_m: float = 0.3  # lateral clearance it keeps to a vehicle beside its corridor [m]
     aligned_rad: float = 0.785  # a vehicle heading within this of the path is a leader, not a crossing foe [rad]
@@ -625,8 +633,9 @@ class OnboardPlanner:
         return 0, self._brake_for_end(v, end_s - s_f - p.lc_end_margin_m)
 
     def _brake_for_end(self, v: float, d: float) -> float:
-        """Braking that stops ``d`` [m] ahead, applied only from the last moment a comfortable
-        deceleration still can (so a car waiting for a gap keeps its speed as long as it may)."""
+        """Braking that stops at the waiting point ``d`` [m] ahead, applied only from the last moment
+        a comfortable deceleration still can (a car waiting for a gap keeps its speed as long as it
+        may); at the point, a full stop (keeping the room it needs to roll while it changes lanes)."""
         if d <= 0.3:
             return -self.b_emergency if v > 0.0 else 0.0
         if v * v / (2.0 * self.idm.b_comf) < d - 1.0:

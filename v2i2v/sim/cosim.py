@@ -23,7 +23,9 @@ import numpy as np
 from v2i2v.channel.v2i import ChannelConfig, V2IChannel
 from v2i2v.config import to_dict
 from v2i2v.controllers import make_controller
-from v2i2v.controllers.autoware import ONBOARD_LANE_CHANGE_MODE, ONBOARD_SPEED_MODE, AutowareParams, OnboardPlanner
+from v2i2v.controllers.autoware import (
+    ONBOARD_LANE_CHANGE_MODE, ONBOARD_LATERAL_LIMITS, ONBOARD_SPEED_MODE, AutowareParams, OnboardPlanner,
+)
 from v2i2v.controllers.base import Command, ControlContext, Controller
 from v2i2v.metrics.passage import MetricsConfig, PassageTracker
 from v2i2v.metrics.summary import summarize
@@ -343,7 +345,7 @@ class CoSimulation:
         self.onboard_rsu_fused = bool(getattr(ctrl, "with_rsu_detections", False))
         self.onboard_cmd: dict[str, Command] = {}  # CAV -> its planner's latest command
         self.onboard_driven: set[str] = set()  # CAVs the planner drives (speed mode 32, lane-change mode 0)
-        self.onboard_lc: dict[str, tuple[str, int]] = {}  # CAV -> (edge, target lane index) of a lane change under way
+        self.onboard_lc: dict[str, tuple[str, int]] = {}  # CAV -> (edge, target lane index) of its lane change
         self._rsu_driven: set[str] = set()  # CAVs the RSU actuated in the last step
 
     def _drive_onboard(self, users: RoadUsers, now: float) -> None:
@@ -374,6 +376,8 @@ class CoSimulation:
             if vid not in self.onboard_driven:
                 api.vehicle.setSpeedMode(vid, ONBOARD_SPEED_MODE)
                 api.vehicle.setLaneChangeMode(vid, ONBOARD_LANE_CHANGE_MODE)
+                for key, value in ONBOARD_LATERAL_LIMITS.items():
+                    api.vehicle.setParameter(vid, key, value)
                 self.onboard_driven.add(vid)
             if tick or vid not in self.onboard_cmd:
                 if self.twin is not None:
@@ -391,7 +395,7 @@ class CoSimulation:
                 elif not cmd.lane_change and vid in self.onboard_lc and self.onboard_lc[vid][1] != int(index):
                     self.onboard_lc[vid] = (edge, int(index))  # called off: back to the middle of its lane
                 elif tick and vid not in self.onboard_lc and abs(api.vehicle.getLateralLanePosition(vid)) > 0.1:
-                    self.onboard_lc[vid] = (edge, int(index))  # off its lane's centre (say after an RSU-driven change)
+                    self.onboard_lc[vid] = (edge, int(index))  # off its lane's centre (after an RSU-driven change)
             if vid in self.onboard_lc:
                 self._onboard_lane_change(vid, edge, index)
 
