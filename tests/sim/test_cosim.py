@@ -87,14 +87,17 @@ def test_stale_commands_make_the_cav_fall_back():
 def test_rule_controller_never_takes_over():
     cosim = CoSimulation(RunConfig(site="tokushima", controller="rule", passages=10**6, seed=0))
     cosim.start()
+    in_zone = set()
     try:
         for _ in range(800):
             cosim.step()
             for vid in cosim.zone.controlled:
                 assert cosim.sim.api.vehicle.getSpeedMode(vid) == OWN_SPEED_MODE
+                in_zone.add(vid)
     finally:
         cosim.close()
-    assert cosim.zone.controlled is not None
+    assert in_zone  # CAVs did pass through the zone, and SUMO kept driving them
+    assert not any(e["kind"] == "fallback" for e in cosim.events)
 
 
 @pytest.mark.parametrize("kwargs, message", [

@@ -25,6 +25,20 @@ _EPS = 1e-12
 _NEXT = [1, 2, 3, 0]  # corner i's edge runs to corner _NEXT[i]
 
 
+def _sweep(lo_a, hi_a, lo_b, hi_b, s):
+    """Time window in which interval b, moving at rate ``s`` along each axis, overlaps the fixed
+    interval a on every axis (axis first): (t_enter, t_leave), empty when t_enter > t_leave."""
+    moving = np.abs(s) > _EPS
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # [lo_b + s t, hi_b + s t] meets [lo_a, hi_a] for t between these two roots
+        t1 = (lo_a - hi_b) / s
+        t2 = (hi_a - lo_b) / s
+    overlap_now = (lo_b <= hi_a) & (hi_b >= lo_a)
+    enter = np.where(moving, np.minimum(t1, t2), np.where(overlap_now, -np.inf, np.inf))
+    leave = np.where(moving, np.maximum(t1, t2), np.where(overlap_now, np.inf, -np.inf))
+    return enter.max(axis=0), leave.min(axis=0)
+
+
 def _components(fp_a: np.ndarray, fp_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """x and y of the corners of k pairs of (k, 4, 2) footprints, each (4, 2k): a's in columns
     :k, b's in k: (both handled in one pass)."""
@@ -134,22 +148,14 @@ def pair_ttc_and_gap(
     lo_a, hi_a, lo_b, hi_b = lo[:, :k], hi[:, :k], lo[:, k:], hi[:, k:]
     # b's motion as seen from a, projected on each axis: (4, k) closing rates
     s = ax * (vel_b[:, 0] - vel_a[:, 0]) + ay * (vel_b[:, 1] - vel_a[:, 1])
-    moving = np.abs(s) > _EPS
-    with np.errstate(divide="ignore", invalid="ignore"):
-        # b's interval [lo_b + s t, hi_b + s t] meets [lo_a, hi_a] for t between these two roots
-        t1 = (lo_a - hi_b) / s
-        t2 = (hi_a - lo_b) / s
-    overlap_axis = (lo_b <= hi_a) & (hi_b >= lo_a)
-    enter = np.where(moving, np.minimum(t1, t2), np.where(overlap_axis, -np.inf, np.inf))
-    leave = np.where(moving, np.maximum(t1, t2), np.where(overlap_axis, np.inf, -np.inf))
-    t_enter = enter.max(axis=0)  # (k,)
-    t_leave = leave.min(axis=0)
+    t_enter, t_leave = _sweep(lo_a, hi_a, lo_b, hi_b, s)  # (k,)
     hit = (t_enter <= t_leave) & (t_leave >= 0.0)
     ttc = np.where(hit, np.maximum(t_enter, 0.0), np.inf)
     ttc = np.where(ttc <= horizon_s, ttc, np.inf)
     if not with_gap:
         return ttc, None
-    return ttc, np.where(overlap_axis.all(axis=0), 0.0, _disjoint_gap(x, y))
+    overlapping = ((lo_b <= hi_a) & (hi_b >= lo_a)).all(axis=0)
+    return ttc, np.where(overlapping, 0.0, _disjoint_gap(x, y))
 
 
 def contact_interval(fp: np.ndarray, vel: np.ndarray, polygon_xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -194,14 +200,7 @@ def contact_intervals(
     lo_f, hi_f = on_fp.min(axis=1), on_fp.max(axis=1)
     lo_p, hi_p = on_poly.min(axis=1), on_poly.max(axis=1)
     s = ax * vel[:, 0] + ay * vel[:, 1]
-    moving = np.abs(s) > _EPS
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t1 = (lo_p - hi_f) / s
-        t2 = (hi_p - lo_f) / s
-    overlap_now = (lo_f <= hi_p) & (hi_f >= lo_p)
-    enter = np.where(moving, np.minimum(t1, t2), np.where(overlap_now, -np.inf, np.inf))
-    leave = np.where(moving, np.maximum(t1, t2), np.where(overlap_now, np.inf, -np.inf))
-    return enter.max(axis=0), leave.min(axis=0)
+    return _sweep(lo_p, hi_p, lo_f, hi_f, s)
 
 
 def _corner_edge_distance(xa: np.ndarray, ya: np.ndarray, xb: np.ndarray, yb: np.ndarray) -> np.ndarray:
