@@ -75,10 +75,10 @@ scenarios:
   # reaches the north crosswalk 16.0 s after departure and the crossing point of the
   # two paths 16.9 s after; cav2 (main road, from the west) reaches that point 17.4 s
   # after departure, so cav1 leaves 0.5 s later. ped1 walks west along the north
-  # sidewalk of the east arm, hidden from cav1 by the north-east building, and steps
-  # onto the north crosswalk: from 10 m along e_out it reaches cav1's lane 13.3 s after
-  # departure, which puts it in front of cav1 about 1 s before cav1 reaches the
-  # crosswalk.
+  # sidewalk of the east arm, hidden from cav1 by the north-east building, steps onto
+  # the north crosswalk about 17 s into the run and is in cav1's lane from about 17.5 s
+  # to 20 s, just as cav1, slowed by its yield to cav2, reaches the crosswalk: cav1
+  # has to stop for it unless it learnt of it early enough to slow down in time.
   crossing:
     duration_s: 45.0
     background_hdvs: 0
@@ -88,7 +88,7 @@ scenarios:
     pedestrians:
       - id: ped1
         edges: [e_out, ":C_w2", ":C_c2", ":C_w3", w_in]
-        depart_s: 2.1
+        depart_s: 5.0
         depart_jitter_s: 1.0
         depart_pos_m: 10.0
         speed_mps: 1.2

@@ -137,11 +137,28 @@ def test_hdv_ignore_list_holds_exactly_the_hidden_foes():
     assert compared > 100 and nonempty > 10
 
 
-def test_passage_rows_carry_first_seen_times_of_the_critical_foe():
-    result = CoSimulation(RunConfig(site="campus", controller="coop-perception", scenario="crossing",
-                                    passages=2, seed=0)).run()
-    assert len(result.passages) == 2
-    for row in result.passages:
+@pytest.fixture(scope="module")
+def crossing_passages():
+    """The passage rows of one whole crossing repetition under each onboard baseline."""
+    return {c: CoSimulation(RunConfig(site="campus", controller=c, scenario="crossing", passages=2,
+                                      seed=0)).run().passages
+            for c in ("autoware", "coop-perception")}
+
+
+def test_cav1_stops_for_the_hidden_pedestrian_and_waits_less_when_the_rsu_shares_it(crossing_passages):
+    own, coop = (next(r for r in crossing_passages[c] if r["vehicle_id"].startswith("cav1"))
+                 for c in ("autoware", "coop-perception"))
+    assert own["collisions"] == 0 and coop["collisions"] == 0
+    assert own["stop_time_s"] > 0.0  # on its own view CAV#1 learns of ped1 too late to roll on
+    assert 0.0 < own["ped_stop_distance_m"] < 10.0  # and the stop is for ped1, just before it
+    assert coop["stop_time_s"] < own["stop_time_s"]  # told early, it slows down in time instead
+    assert coop["zone_time_s"] < own["zone_time_s"]
+
+
+def test_passage_rows_carry_first_seen_times_of_the_critical_foe(crossing_passages):
+    rows = crossing_passages["coop-perception"]
+    assert len(rows) == 2
+    for row in rows:
         rsu, own = row["first_seen_rsu_s"], row["first_seen_onboard_s"]
         assert isinstance(rsu, float) and isinstance(own, float)
         if math.isfinite(row["min_ttc_s"]):  # a foe on a collision course: the twin saw it

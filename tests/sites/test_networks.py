@@ -428,7 +428,9 @@ def test_campus_scenario_runs_and_is_timed_to_conflict(sites, scenario):
     at_crosswalk = cav1.depart_s + _free_drive(site, cav1.route, cav1.depart_speed_mps, lambda x, y: y <= 6.75)
 
     # the scripted walk works as the demand generator adds it, over the crosswalk cav1 drives over,
-    # and reaches cav1's lane (x <= 2.75 on the north crosswalk) shortly before cav1 arrives there
+    # and reaches cav1's lane (x <= 2.75 on the north crosswalk) between cav1's earliest arrival
+    # there and shortly after cav2 has passed the point cav1 yields to it at: just when cav1 is
+    # free to go
     with sumo(site.net_file) as api:
         api.person.add(ped.id, ped.edges[0], ped.depart_pos_m, depart=ped.depart_s, typeID="ped")
         api.person.appendWalkingStage(ped.id, ped.edges, -1, speed=ped.speed_mps)
@@ -440,11 +442,12 @@ def test_campus_scenario_runs_and_is_timed_to_conflict(sites, scenario):
                 if api.person.getRoadID(ped.id) == ":C_c2" and x <= 2.75:
                     in_lane = api.simulation.getTime()
     assert in_lane is not None, "ped1 never stepped onto the north crosswalk in front of cav1"
-    assert at_crosswalk - 2.0 <= in_lane <= at_crosswalk, (in_lane, at_crosswalk)
+    cav1_free = cav2.depart_s + meet2 if scenario == "crossing" else at_crosswalk
+    assert at_crosswalk - 2.0 <= in_lane <= cav1_free + 1.5, (in_lane, at_crosswalk, cav1_free)
 
     # the whole scenario under SUMO's own rules: everyone gets through, nobody collides, the side
     # road yields to the main road, and ped1 stays hidden from cav1 behind the north-east building
-    # until cav1 is close to the crosswalk
+    # until cav1 is within 12 m of the crosswalk
     buildings = [Polygon(b.polygon) for b in site.config.buildings]
     conflict = (lambda x, y: y <= 1.38, lambda x, y: x >= 1.38) if scenario == "crossing" else \
         (lambda x, y: x <= -6.75, lambda x, y: x <= -6.75)
@@ -472,5 +475,5 @@ def test_campus_scenario_runs_and_is_timed_to_conflict(sites, scenario):
                 sightings.append((cy - 6.75, any(sight.intersects(b) for b in buildings)))
     assert sorted(arrived) == ["cav1", "cav2", "ped1"]
     assert at_conflict["cav2"] < at_conflict["cav1"]
-    far = [blocked for dist, blocked in sightings if dist > 10.0]
-    assert far and all(far)
+    far = [blocked for dist, blocked in sightings if dist > 12.0]
+    assert far and all(far), [s for s in sightings if not s[1]]
