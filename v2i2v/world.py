@@ -15,6 +15,10 @@ from enum import IntEnum
 import numpy as np
 
 
+SIGNAL_RIGHT = 1  # SUMO's VEH_SIGNAL_BLINKER_RIGHT bit
+SIGNAL_LEFT = 2  # SUMO's VEH_SIGNAL_BLINKER_LEFT bit
+
+
 class Kind(IntEnum):
     """Class of a road user, as a perception system labels it."""
 
@@ -51,6 +55,9 @@ class RoadUsers:
     width: np.ndarray  # (n,) footprint width [m]
     lane: tuple[str, ...] = ()  # lane id (vehicles) or edge id (persons); "" if unknown
     lane_pos: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (n,) distance along the lane [m]
+    # (n,) int, SUMO's signal bits (:data:`SIGNAL_RIGHT`, :data:`SIGNAL_LEFT`: the turn signals, what
+    # a camera sees of a vehicle's lights); 0 for persons, -1 where unknown, empty if unknown for all
+    signals: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
 
     def __len__(self) -> int:
         return len(self.ids)
@@ -88,6 +95,7 @@ class RoadUsers:
             width=self.width[rows],
             lane=pick(self.lane) if self.lane else (),
             lane_pos=self.lane_pos[rows] if len(self.lane_pos) else self.lane_pos,
+            signals=self.signals[rows] if len(self.signals) else self.signals,
         )
 
     @staticmethod

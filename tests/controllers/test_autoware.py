@@ -235,3 +235,19 @@ def test_does_not_enter_a_junction_it_could_not_clear(campus):
     room = vehicle(campus, "far", exit_lane, 40.0, 0.0)  # standing far enough past the junction
     reached, _ = drive(planner_for(campus), campus, "n_s", "n_in_1", 80.0, 5.0, [room], seconds=10.0)
     assert reached > STOP_LINE + 5.0
+
+
+@pytest.mark.parametrize("turner_pos, brakes", [(7.2, True), (12.0, False)])
+def test_a_turning_car_waiting_in_the_junction_with_its_rear_in_the_corridor_is_a_leader(turner_pos, brakes):
+    """Fukuoka, from the south: a car turning right (to the east) stands at its waiting point inside
+    the junction, turned ~40 degrees off the straight path it left. Its centre is beside the ego's
+    corridor but its rear corner is in it; further round the turn it is clear."""
+    site = load_site("fukuoka")
+    planner = planner_for(site)
+    ego = vehicle(site, "ego", ":C_1_0", 1.2, 6.0, cav=True)  # straight on, just into the junction
+    turner = vehicle(site, "turner", ":C_17_0", turner_pos, 0.0)
+    cmd = planner.plan("ego", users([ego, turner]), users([turner]), site.route("s_n"))
+    free = idm_accel(6.0, site.net.getLane(":C_1_0").getSpeed(), math.inf, 0.0, planner.idm)
+    assert (cmd.accel_mps2 < 0.0) == brakes
+    if not brakes:
+        assert cmd.accel_mps2 == pytest.approx(free, abs=1e-6)

@@ -19,7 +19,7 @@ from v2i2v.controllers.kinematics import (
 from v2i2v.sim.simulation import Simulation, SimulationConfig, sumo_binary
 from v2i2v.sites.conflicts import conflict_map
 from v2i2v.sites.site import RSUConfig, Route, Site, SiteConfig
-from v2i2v.world import Kind, RoadUsers
+from v2i2v.world import SIGNAL_LEFT, SIGNAL_RIGHT, Kind, RoadUsers
 
 DT = 0.05
 ROUTES = {"sn": ["SC", "CN"], "we": ["WC", "CE"], "ns": ["NC", "CS"], "en": ["EC", "CN"]}
@@ -58,8 +58,8 @@ def to_stop_line(site: Site, lane: str, metres: float) -> float:
 
 
 def snapshot(site: Site, rows: list[dict], time_s: float = 0.0) -> RoadUsers:
-    """Rows of dict(id, lane, pos, speed[, kind, cav, length, xy, heading]) -> RoadUsers;
-    vehicle positions follow from the lane shape."""
+    """Rows of dict(id, lane, pos, speed[, kind, cav, length, xy, heading, signal]) -> RoadUsers;
+    vehicle positions follow from the lane shape; signals are unknown unless a row has one."""
     net = site.net
     cols = {k: [] for k in ("ids", "kind", "cav", "xy", "heading", "speed", "length", "width", "lane", "pos")}
     for r in rows:
@@ -91,6 +91,8 @@ def snapshot(site: Site, rows: list[dict], time_s: float = 0.0) -> RoadUsers:
         heading=np.array(cols["heading"], dtype=float), speed=np.array(cols["speed"], dtype=float),
         accel=np.zeros(n), length=np.array(cols["length"], dtype=float), width=np.array(cols["width"], dtype=float),
         lane=tuple(cols["lane"]), lane_pos=np.array(cols["pos"], dtype=float),
+        signals=np.array([r.get("signal", -1) for r in rows], dtype=int) if any("signal" in r for r in rows)
+        else np.zeros(0, dtype=int),
     )
 
 
@@ -228,6 +230,61 @@ def test_hdv_keeps_priority(site):
     # The HDV may turn anywhere from its lane: the CAV waits for it at every shared area.
     h_arrival = travel_time(32.0 + 4.0, 10.0, 0.0, 13.89)
     assert ctrl.slots["a"] > h_arrival
+
+
+@pytest.mark.parametrize("signal, metres, waits", [
+    (None, 15.0, True),  # signal unknown: it may turn right across the CAV's path
+    (0, 15.0, False),  # unlit near its stop line: straight on, clear of the CAV
+    (SIGNAL_RIGHT, 15.0, True),  # signalling the right turn across the CAV's path
+    (SIGNAL_LEFT, 15.0, False),  # the left turn (or straight on) stays clear of it
+    (0, 40.0, True),  # unlit but still far: it may yet signal
+])
+def test_an_hdv_turn_signal_narrows_the_movements_it_may_make(site, signal, metres, waits):
+    """Left-hand traffic: an HDV from the north turning right (to the west) crosses the path of a
+    CAV from the south going north; going straight or turning left it does not."""
+    ctrl = controller(site)
+    ctrl.ctx.cav_routes = {"a": site.route("sn")}
+    hdv = dict(id="h", lane="NC_1", pos=to_stop_line(site, "NC_1", metres), speed=min(metres / 2.0, 13.0), cav=False)
+    if signal is not None:
+        hdv["signal"] = signal
+    rows = [dict(id="a", lane="SC_1", pos=to_stop_line(site, "SC_1", 30.0), speed=10.0), hdv]
+    ctrl.act(snapshot(site, rows), ["a"])
+    plan_slot, earliest = ctrl.slots["a"], travel_time(30.0, 10.0, 2.6, 13.89)
+    assert (plan_slot > earliest + 0.5) == waits, (plan_slot, earliest)
+
+
+def test_a_vehicle_ahead_on_the_same_movement_is_followed_not_waited_for(site):
+    """The HDV ahead holds the areas of the CAV's own movement: it is the CAV's leader there, and
+    car-following keeps the gap; its occupancy does not push the CAV's slot back."""
+    ctrl = controller(site)
+    ctrl.ctx.cav_routes = {"a": site.route("sn")}
+    rows = [dict(id="a", lane="SC_1", pos=to_stop_line(site, "SC_1", 30.0), speed=10.0),
+            dict(id="h", lane="SC_1", pos=to_stop_line(site, "SC_1", 12.0), speed=10.0, cav=False)]
+    ctrl.act(snapshot(site, rows), ["a"])
+    assert ctrl.slots["a"] == pytest.approx(travel_time(30.0, 10.0, 2.6, 13.89), abs=1e-6)
+
+
+@pytest.mark.parametrize("depth, holds", [(0.1, False), (1.5, True)])
+def test_a_standing_hdv_holds_an_area_only_with_its_body_in_the_cavs_way(site, depth, holds):
+    """An HDV turning right from the east stands with its front ``depth`` metres into the area where
+    its path merges with the CAV's: at the area's edge its body leaves the CAV's swept band free
+    (it waits there for the CAV, and holding the area would deadlock the two); deeper in, the CAV
+    must wait for it."""
+    cm = conflict_map(site)
+    cav_path, hdv_path = cm.path(ROUTES["sn"], "SC_1"), cm.path(ROUTES["en"], "EC_1")
+    k, s_in, _ = next(a for a in hdv_path.areas if cm.areas[a[0]].kind == "merging"
+                      and a[0] in set(cav_path.area_index.tolist()))
+    s = s_in + depth
+    j = max(i for i, start in enumerate(hdv_path.starts) if start <= s)
+    lane, pos = hdv_path.lanes[j], (s - hdv_path.starts[j]) / hdv_path.scales[j]
+    assert lane.startswith(":")  # inside the junction
+    ctrl = controller(site)
+    ctrl.ctx.cav_routes = {"a": site.route("sn")}
+    rows = [dict(id="a", lane="SC_1", pos=to_stop_line(site, "SC_1", 30.0), speed=10.0),
+            dict(id="h", lane=lane, pos=pos, speed=0.0, cav=False)]
+    ctrl.act(snapshot(site, rows), ["a"])
+    earliest = travel_time(30.0, 10.0, 2.6, 13.89)
+    assert (ctrl.slots["a"] > earliest + 0.5) == holds, (ctrl.slots["a"], earliest)
 
 
 def test_standing_hdv_before_the_junction_does_not_block(site):

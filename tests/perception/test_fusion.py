@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from v2i2v.perception import fuse, fuse_with_times
-from v2i2v.world import Kind, RoadUsers
+from v2i2v.world import SIGNAL_RIGHT, Kind, RoadUsers
 
 
 def test_fusion_dedups_by_id_and_keeps_the_freshest(make_users):
@@ -41,3 +43,14 @@ def test_fusion_of_nothing_and_of_unlabelled_reports(make_users):
     assert fused.ids == ("a", "z")
     assert fused.lane == ("lane_a", "")
     assert fused.lane_pos[0] == 0.0 and np.isnan(fused.lane_pos[1])
+    assert len(fused.signals) == 0  # nobody saw a signal
+
+
+def test_fusion_keeps_turn_signals_and_marks_the_unseen_unknown(make_users):
+    rsu = make_users([("a", Kind.CAR, 0.0, 0.0, 0.0), ("b", Kind.CAR, 5.0, 0.0, 0.0)], time_s=1.0)
+    rsu = dataclasses.replace(rsu, signals=np.array([SIGNAL_RIGHT, 0]))
+    report = make_users([("c", Kind.CAR, 9.0, 0.0, 0.0)], time_s=1.0)  # a report without signals
+    fused = fuse(rsu, [report])
+    assert fused.ids == ("a", "b", "c")
+    assert fused.signals.tolist() == [SIGNAL_RIGHT, 0, -1]
+    assert fused.subset([2, 0]).signals.tolist() == [-1, SIGNAL_RIGHT]

@@ -4,9 +4,12 @@ import pandas as pd
 import pytest
 
 from v2i2v.channel.v2i import ChannelConfig
+from v2i2v.controllers.fcfs import FCFSConfig
 from v2i2v.io.results import RunWriter, read_jsonl
 from v2i2v.sim.cosim import EVENT_COLUMNS, PASSAGE_COLUMNS, CoSimulation, RunConfig
+from v2i2v.sites.conflicts import conflict_map
 from v2i2v.twin.handover import OWN_SPEED_MODE, RSU_SPEED_MODE
+from v2i2v.world import SIGNAL_LEFT, SIGNAL_RIGHT, Kind
 
 
 @pytest.mark.parametrize("site", ["hyogo", "fukuoka", "tokushima", "campus"])
@@ -125,3 +128,30 @@ def test_interrupted_run_keeps_finished_passages(tmp_path):
     assert len(result.passages) == 2
     assert len(pd.read_parquet(tmp_path / "run" / "passages.parquet")) == 2
     assert len(read_jsonl(tmp_path / "run" / "passages.jsonl")) == 2
+
+
+def test_turning_hdvs_show_their_turn_signal_near_the_stop_line():
+    """rsu-fcfs reads an HDV's turn signal within ``turn_signal_within_m`` of its stop line and
+    takes an unlit one to go straight: SUMO's drivers must signal every turn there."""
+    within = FCFSConfig().turn_signal_within_m
+    cosim = CoSimulation(RunConfig(site="fukuoka", controller="rule", passages=10**6, seed=2))
+    cosim.start()
+    cmap, api = conflict_map(cosim.site), cosim.sim.api
+    checked = {"r": 0, "l": 0, "s": 0}
+    try:
+        for _ in range(2400):  # 120 s
+            cosim.step()
+            users = cosim.users
+            for i, vid in enumerate(users.ids):
+                if users.kind[i] != Kind.CAR or users.is_cav[i] or not users.lane[i].split("_")[1:2] == ["in"]:
+                    continue
+                path = cmap.path(api.vehicle.getRoute(vid), users.lane[i])
+                if path is None or not path.entries or path.entries[0][0] - path.front_s(users.lane_pos[i]) > within:
+                    continue
+                turn_bits = int(users.signals[i]) & (SIGNAL_LEFT | SIGNAL_RIGHT)
+                if path.turn in ("r", "l"):
+                    assert turn_bits == (SIGNAL_RIGHT if path.turn == "r" else SIGNAL_LEFT), (vid, path.turn)
+                checked[path.turn] = checked.get(path.turn, 0) + 1
+    finally:
+        cosim.close()
+    assert checked["r"] > 50 and checked["l"] > 50 and checked["s"] > 50, checked

@@ -4,10 +4,11 @@ The RSU reserves the junction's conflict areas (:mod:`v2i2v.sites.conflicts`)
 first come, first served: CAVs in the order they came under its control each
 get the earliest time they can reach their first conflict area such that none
 of their areas is held, a buffer either side, by an earlier reservation or by
-a road user the RSU does not drive. HDVs, cyclists, CAVs it does not drive and
+a road user the RSU does not drive on the area's other movement (one ahead on
+its own movement it follows, car-following, not a conflict). HDVs, cyclists, CAVs it does not drive and
 pedestrians on (or stepping onto) a crossing keep their areas with priority:
 their occupancy is predicted from the current state (for an HDV of unknown
-route, every connection of its lane). Each controlled CAV then gets the
+route, every connection of its lane its turn signal allows). Each controlled CAV then gets the
 acceleration that reaches its first area no earlier than its slot, bounded by
 car-following to the leader on its path, red signals and its own limits.
 
@@ -30,9 +31,11 @@ from v2i2v.controllers.kinematics import (
     IDMParams, accel_to_arrive, accel_to_stop, arrival_speed, idm_accel, stopping_distance, travel_time,
 )
 from v2i2v.sites.conflicts import ConflictMap, LanePath, conflict_map
-from v2i2v.world import Kind, RoadUsers, footprints
+from v2i2v.world import SIGNAL_LEFT, SIGNAL_RIGHT, Kind, RoadUsers, footprints
 
 _STOP_STATES = frozenset("ru")
+PED_SIDE = 1  # a pedestrian area's crossing is its second movement
+_STANDING_MPS = 0.1  # slower than this a vehicle stands [m/s]
 _YELLOW_STATES = frozenset("yY")
 
 
@@ -51,6 +54,10 @@ class FCFSConfig:
     lane_change_s: float = 3.0  # a lane change takes this long (3.25 m at SUMO's 1 m/s lateral speed) [s]
     lane_change_within_m: float = 45.0  # a lane that ends is left in its last stretch this long [m]
     hdv_exit_accel_mps2: float = 1.0  # acceleration assumed when predicting when an HDV clears an area [m/s^2]
+    # An HDV's turn signal, as the RSU's camera sees it, narrows the movements it may make: this close
+    # to its stop line a driver who turns signals it (SUMO's drivers from 7 s at the limit ahead; Japan's
+    # road traffic law asks for 30 m), so an unlit vehicle goes straight on [m]; 0 ignores signals.
+    turn_signal_within_m: float = 20.0
     max_iterations: int = 30  # slot search steps before falling back to "after everything" [-]
 
 
@@ -123,7 +130,7 @@ class FCFSController(Controller):
         rows = view.index()
         occupancy = self._lane_occupancy(view)
         signals: dict[str, str] = {}
-        held: dict[int, list[tuple[float, float]]] = {}
+        held: dict[int, list[tuple[float, float, int]]] = {}  # area -> (from, to, side of the area)
         self._hold_others(view, active, occupancy, held, signals)
         self._hold_pedestrians(view, held, signals)
 
@@ -171,13 +178,16 @@ class FCFSController(Controller):
         Entry: at its current speed (no faster than the vehicle ahead of it on its lane),
         with its current acceleration if it is speeding up; a vehicle standing before an
         area holds it only once it moves. Exit: a slow start from the entry speed; a
-        vehicle inside an area holds it until then even when standing. Vehicles queued
-        behind a controlled CAV on its lane are left out: they cannot enter before it.
+        vehicle inside an area holds it until then even when standing, unless it stands
+        with its body clear of what the other movement sweeps (waiting at the edge of a
+        merge for the CAV, say: holding the area then would deadlock the two). Vehicles
+        queued behind a controlled CAV on its lane are left out: they cannot enter before it.
         """
         cfg, hdv = self.config, self.ctx.site.config.hdv
         speed, accel, length = view.speed.tolist(), view.accel.tolist(), view.length.tolist()
         routes = self.ctx.cav_routes
-        picked: list[tuple[LanePath, float, float, float, float]] = []  # (path, s_front, v, a, length)
+        signals_of = view.signals.tolist() if len(view.signals) == len(view) else [-1] * len(view)
+        picked: list[tuple[LanePath, float, float, float, float, int]] = []  # (path, s_front, v, a, length, row)
         for lane, items in occupancy.items():
             for j in range(len(items) - 1, -1, -1):  # front to back
                 pos, i = items[j]
@@ -191,13 +201,14 @@ class FCFSController(Controller):
                 reach = min(cfg.lookahead_m, v * cfg.horizon_s + 0.5 * a * cfg.horizon_s ** 2)
                 route = routes.get(vid)
                 path = self.map.path(route.edges, lane) if route is not None else None
-                for p in [path] if path is not None else self.map.lane_paths(lane):
+                paths = [path] if path is not None else self._signalled(self.map.lane_paths(lane), pos, signals_of[i])
+                for p in paths:
                     s_f = p.front_s(pos)
                     if p.last_out - s_f + length[i] <= 0.0 or p.first_in - s_f >= reach:
                         continue
                     if p.entries and p.entries[0][0] > s_f and self._signal(p.entries[0][1], signals) in _STOP_STATES:
                         continue  # waits at its red light
-                    picked.append((p, s_f, v, a, length[i]))
+                    picked.append((p, s_f, v, a, length[i], i))
         if not picked:
             return
         counts = [len(p.area_index) for p, *_ in picked]
@@ -206,14 +217,36 @@ class FCFSController(Controller):
         v_lane = rep([p.speeds[0] for p, *_ in picked])
         v_chain = rep([min(p.speeds) for p, *_ in picked])
         k = np.concatenate([p.area_index for p, *_ in picked])
+        side = np.concatenate([p.area_side for p, *_ in picked])
         d_in = np.concatenate([p.area_in for p, *_ in picked]) - s_f
         d_out = np.concatenate([p.area_out for p, *_ in picked]) - s_f + veh_len
         t_in = travel_time(d_in, v, a, np.maximum(v, v_lane))
         t_out = t_in + travel_time(d_out - np.maximum(d_in, 0.0), np.minimum(v, v_chain), cfg.hdv_exit_accel_mps2,
                                    v_chain)
         keep = (d_out > 0.0) & ((d_in <= 0.0) | (t_in <= cfg.horizon_s))  # inside, or coming
-        for area, t0, t1 in zip(k[keep].tolist(), t_in[keep].tolist(), t_out[keep].tolist()):
-            held.setdefault(area, []).append((t0, t1))
+        standing_inside = np.flatnonzero(keep & (d_in <= 0.0) & (v < _STANDING_MPS))
+        if len(standing_inside):
+            row = np.repeat(np.array([x[5] for x in picked], dtype=int), counts)[standing_inside]
+            bodies = shapely.polygons(footprints(view.xy[row], view.heading[row], view.length[row], view.width[row]))
+            cores = [self.map.core(area) for area in k[standing_inside].tolist()]
+            keep[standing_inside[~shapely.intersects(bodies, cores)]] = False
+        for area, t0, t1, s in zip(k[keep].tolist(), t_in[keep].tolist(), t_out[keep].tolist(), side[keep].tolist()):
+            held.setdefault(area, []).append((t0, t1, s))
+
+    def _signalled(self, paths: list[LanePath], lane_pos: float, signal: int) -> list[LanePath]:
+        """The paths an HDV of unknown route may take from its lane: near the stop line, those its
+        turn signal allows. A lit signal may also mean a lane change, so straight on stays allowed."""
+        within = self.config.turn_signal_within_m
+        if within <= 0.0 or signal < 0 or len(paths) < 2 or not paths[0].entries:
+            return paths
+        if paths[0].entries[0][0] - paths[0].front_s(lane_pos) > within:
+            return paths
+        allowed = {"s"}
+        if signal & SIGNAL_RIGHT:
+            allowed |= {"r", "R", "t"}
+        if signal & SIGNAL_LEFT:
+            allowed |= {"l", "L", "t"}
+        return [p for p in paths if p.turn in allowed] or paths
 
     def _hold_pedestrians(self, view: RoadUsers, held: dict, signals: dict) -> None:
         """Pedestrians on a crossing, or within reach of it and walking onto it, hold its areas."""
@@ -239,7 +272,7 @@ class FCFSController(Controller):
                 on = lanes[j] == c.lane or (lat[j] <= c.width_m / 2 and 0.0 <= s[j] <= c.length_m)
                 if on and (speed[j] < cfg.ped_standing_mps or abs(vs[j]) < 0.1):
                     for k, _, _ in c.areas:  # standing on the crossing: may go either way
-                        held.setdefault(k, []).append((0.0, cfg.horizon_s))
+                        held.setdefault(k, []).append((0.0, cfg.horizon_s, PED_SIDE))
                     continue
                 if not on:
                     walking_on = (s[j] < 0.0 and vs[j] > 0.1) or (s[j] > c.length_m and vs[j] < -0.1)
@@ -260,7 +293,7 @@ class FCFSController(Controller):
                             continue
                         a, b = max(0.0, s[j] - c_out - r) / vp, (s[j] - c_in + r) / vp
                     if a <= cfg.horizon_s:
-                        held.setdefault(k, []).append((float(a), float(b)))
+                        held.setdefault(k, []).append((float(a), float(b), PED_SIDE))
 
     # -- controlled CAVs -------------------------------------------------------------------------
 
@@ -468,12 +501,14 @@ class FCFSController(Controller):
             if lead_gap < plan.leader_gap:
                 plan.leader_gap, plan.leader_speed = lead_gap, lead_v
 
-    def _schedule(self, plan: _Plan, held: dict[int, list[tuple[float, float]]], now: float) -> None:
-        """Give ``plan`` its slot and add its occupancy to ``held``."""
+    def _schedule(self, plan: _Plan, held: dict[int, list[tuple[float, float, int]]], now: float) -> None:
+        """Give ``plan`` its slot and add its occupancy to ``held``; what is held on the plan's own
+        side of an area (a road user ahead on the same movement) does not conflict."""
         cfg, cav = self.config, self.ctx.site.config.cav
         a_max, b, buf = cav.accel_mps2, cav.decel_mps2, cfg.buffer_s
         v, vm = plan.v, plan.v_max
         windows: list[tuple[int, float, float]] = []
+        own = dict(zip(plan.path.area_index.tolist(), plan.path.area_side.tolist())) if plan.path else {}
         if plan.s_first is None:
             self.slots.pop(plan.vid, None)
             for k, _, s_out in plan.areas:
@@ -498,15 +533,16 @@ class FCFSController(Controller):
                 for _ in range(cfg.max_iterations):
                     shift = 0.0
                     for k, t_in, t_out in occ:
-                        for h_in, h_out in held.get(k, ()):
-                            if t_in < h_out + buf and t_out + buf > h_in:
+                        for h_in, h_out, side in held.get(k, ()):
+                            if side != own[k] and t_in < h_out + buf and t_out + buf > h_in:
                                 shift = max(shift, h_out + buf - t_in)
                     if shift <= 1e-6:
                         break
                     T += max(shift, 0.05)
                     occ = occupancy(T)
                 else:  # no slot found by stepping: after everything it meets
-                    T = max([h_out for k, _, _ in future for _, h_out in held.get(k, ())] + [T]) + buf
+                    T = max([h_out for k, _, _ in future for _, h_out, side in held.get(k, ()) if side != own[k]]
+                            + [T]) + buf
                     occ = occupancy(T)
             plan.slot = T
             v_arr = arrival_speed(v, s0, T, vm, a_max, b)
@@ -516,7 +552,7 @@ class FCFSController(Controller):
             windows.extend(occ)
             self.slots[plan.vid] = now + T
         for k, t_in, t_out in windows:
-            held.setdefault(k, []).append((t_in, t_out))
+            held.setdefault(k, []).append((t_in, t_out, own[k]))
         areas = self.map.areas
         self.reservations[plan.vid] = [(areas[k].id, now + t_in, now + t_out) for k, t_in, t_out in windows]
 

@@ -42,7 +42,7 @@ def fuse_with_times(rsu_detections: RoadUsers, reports: Sequence[RoadUsers]) -> 
 
 def _concat(parts: Sequence[RoadUsers], time_s: float, rows: np.ndarray | None = None) -> RoadUsers:
     """The rows ``rows`` (default all) of ``parts`` put end to end, in one snapshot stamped ``time_s``;
-    missing lane labels become "" / nan."""
+    missing lane labels become "" / nan, missing signals -1 (unknown)."""
     pick = (lambda seq: tuple(seq)) if rows is None else (lambda seq: tuple(seq[i] for i in rows))  # noqa: E731
     take = (lambda a: a) if rows is None else (lambda a: a[rows])  # noqa: E731
     with_lanes = any(len(p.lane) for p in parts if len(p))
@@ -53,6 +53,11 @@ def _concat(parts: Sequence[RoadUsers], time_s: float, rows: np.ndarray | None =
         lane_pos = take(np.concatenate(
             [p.lane_pos if len(p.lane_pos) == len(p) else np.full(len(p), np.nan) for p in parts]
         ))
+    signals = np.zeros(0, dtype=int)
+    if any(len(p.signals) for p in parts if len(p)):
+        signals = take(np.concatenate(
+            [p.signals if len(p.signals) == len(p) else np.full(len(p), -1) for p in parts]
+        )).astype(int)
     cat = lambda name: take(np.concatenate([getattr(p, name) for p in parts]))  # noqa: E731
     return RoadUsers(
         time_s=time_s,
@@ -67,4 +72,5 @@ def _concat(parts: Sequence[RoadUsers], time_s: float, rows: np.ndarray | None =
         width=cat("width"),
         lane=lanes,
         lane_pos=lane_pos,
+        signals=signals,
     )

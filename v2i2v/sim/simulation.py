@@ -203,6 +203,7 @@ class Simulation:
         length, width = col(v.getLength, p.getLength), col(v.getWidth, p.getWidth)
         lane_pos = col(v.getLanePosition, p.getLanePosition)
         lanes = [v.getLaneID(i) for i in vids] + [p.getLaneID(i) for i in pids]
+        signals = np.array([v.getSignals(i) for i in vids] + [0] * len(pids), dtype=int)
         kind = np.array([_vclass_kind(v.getVehicleClass(i)) for i in vids] + [Kind.PEDESTRIAN] * len(pids), dtype=int)
         is_cav = np.array([v.getTypeID(i) in self._cav_types for i in vids] + [False] * len(pids), dtype=bool)
         heading = sumo_angle_to_heading(angle)
@@ -212,7 +213,7 @@ class Simulation:
         return RoadUsers(
             time_s=self.time_s, ids=tuple(vids) + tuple(pids), kind=kind, is_cav=is_cav, xy=xy,
             heading=heading, speed=speed, accel=accel, length=length, width=width,
-            lane=tuple(lanes), lane_pos=lane_pos,
+            lane=tuple(lanes), lane_pos=lane_pos, signals=signals,
         )
 
 

@@ -67,6 +67,7 @@ class Movement:
     band: Polygon  # what a vehicle on it sweeps (the footprint for a crossing) [m]
     is_crossing: bool  # a pedestrian crossing
     crossed_edges: frozenset[str] = frozenset()  # edges a crossing crosses
+    direction: str = ""  # SUMO's link direction: s(traight), l(eft), r(ight), t(urn), L / R (partly)
 
     @property
     def id(self) -> str:
@@ -99,8 +100,10 @@ class LanePath:
     area_index: np.ndarray  # (m,) int, ``areas``' area indices, as an array
     area_in: np.ndarray  # (m,) ``areas``' s_in [m]
     area_out: np.ndarray  # (m,) ``areas``' s_out [m]
+    area_side: np.ndarray  # (m,) int, which of each area's two movements the path takes (0 or 1)
     first_in: float  # smallest s_in, inf without areas [m]
     last_out: float  # largest s_out, -inf without areas [m]
+    turn: str = ""  # link direction of the first movement on the path ("" without one)
 
     def front_s(self, lane_pos: float) -> float:
         """Path distance [m] of a point ``lane_pos`` [m, SUMO lane position] along the first lane."""
@@ -215,6 +218,7 @@ class ConflictMap:
                     band=line.buffer(width / 2.0 if to_fn == "crossing" else VEHICLE_HALF_WIDTH_M, cap_style="flat"),
                     is_crossing=to_fn == "crossing",
                     crossed_edges=crossed,
+                    direction=conn.getDirection(),
                 )
                 self.movements[mv.id] = mv
                 offset = 0.0
@@ -322,6 +326,11 @@ class ConflictMap:
         lane = self._lane(lane_id)
         return self.shape_length(lane_id) / lane.getLength() if lane is not None and lane.getLength() > 0 else 1.0
 
+    def core(self, k: int) -> Polygon:
+        """The part of area ``k`` that vehicles on both its movements sweep (the area itself where the
+        two bands share no part of it): a vehicle whose body is outside it leaves the other room."""
+        return self._swept.get(k, self.areas[k].polygon)
+
     def movement_of(self, lane_id: str) -> tuple[Movement, int, float] | None:
         """(movement, index in its chain, offset of the lane's start from the movement's start [m])."""
         return self._chain_pos.get(lane_id)
@@ -375,8 +384,10 @@ class ConflictMap:
         starts, scales, speeds = [], [], []
         s = 0.0
         areas: dict[int, tuple[float, float]] = {}
+        side: dict[int, int] = {}
         entries = []
         seen: set[str] = set()
+        turn = ""
         for lane_id in lanes:
             lane = self._lane(lane_id)
             geom = self.shape_length(lane_id)
@@ -387,11 +398,13 @@ class ConflictMap:
             if hit is not None and hit[0].id not in seen:
                 mv, k, offset = hit
                 seen.add(mv.id)
+                turn = turn or mv.direction
                 mv_start = s - offset
                 if k == 0:
                     entries.append((mv_start, mv.id))
                 for area, s_in, s_out in self._spans[mv.id]:
                     areas[area] = (s_in + mv_start, s_out + mv_start)
+                    side[area] = 0 if self.areas[area].lanes[0] == mv.id else 1
             s += geom
         ordered = tuple(sorted(((k, a, b) for k, (a, b) in areas.items()), key=lambda t: t[1]))
         return LanePath(
@@ -399,8 +412,10 @@ class ConflictMap:
             area_index=np.array([k for k, _, _ in ordered], dtype=int),
             area_in=np.array([a for _, a, _ in ordered], dtype=float),
             area_out=np.array([b for _, _, b in ordered], dtype=float),
+            area_side=np.array([side[k] for k, _, _ in ordered], dtype=int),
             first_in=min((a for _, a, _ in ordered), default=np.inf),
             last_out=max((b for _, _, b in ordered), default=-np.inf),
+            turn=turn,
         )
 
     def path(self, route_edges: Sequence[str], lane_id: str) -> LanePath | None:
