@@ -1,11 +1,16 @@
 """Tables for a closing note from `v2i2v evaluate` output folders.
 
     python benchmarks/figures.py runs/sites500 [--first 200]
+    python benchmarks/figures.py runs/poc --vehicle cav1
 
 Reads every <site>/<controller>/seed*/passages.parquet below the folder and
 prints, per site and controller, the conflict rate, collisions and mean travel
 time over the first N passages (all by default), computed with the same
-`summarize` as the runs themselves.
+`summarize` as the runs themselves. With ``--vehicle``, the proof-of-concept
+table instead: for the passages of the scripted vehicle (one per repetition),
+mean ± std over all seeds of the stop waiting time and the total passing time
+through the service area, and of the stopping distance to the pedestrian over
+the passages that stopped for one, with how many did.
 """
 
 from __future__ import annotations
@@ -22,7 +27,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("folder", type=Path)
     parser.add_argument("--first", type=int, default=None, help="only the first N passages of each run")
+    parser.add_argument("--vehicle", default=None, help="proof-of-concept table of this scripted vehicle (cav1)")
     args = parser.parse_args()
+    if args.vehicle is not None:
+        print(poc_table(args.folder, args.vehicle).to_string(index=False))
+        return
     rows = []
     for path in sorted(args.folder.glob("*/*/seed*/passages.parquet")):
         frame = pd.read_parquet(path)
@@ -36,6 +45,24 @@ def main() -> None:
                      "drac_var": s["drac_var"]})
     table = pd.DataFrame(rows)
     print(table.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
+
+
+def poc_table(folder: Path, vehicle: str) -> pd.DataFrame:
+    """Per site and controller, the proof-of-concept metrics of ``vehicle``'s passages, mean ± std."""
+    frames = []
+    for path in sorted(folder.glob("*/*/seed*/passages.parquet")):
+        frame = pd.read_parquet(path)
+        frames.append(frame[frame["vehicle_id"].str.split(".").str[0] == vehicle])
+    rows = []
+    for (site, controller), g in pd.concat(frames).groupby(["site", "controller"], sort=False):
+        stops = g["ped_stop_distance_m"].dropna()
+        pm = lambda s: f"{s.mean():.2f} ± {s.std(ddof=1):.2f}" if len(s) > 1 else "-"  # noqa: E731
+        rows.append({"site": site, "controller": controller, "seeds": g["seed"].nunique(), "passages": len(g),
+                     "stopped_for_pedestrian": len(stops), "ped_stop_distance_m": pm(stops),
+                     "stop_time_s": pm(g["stop_time_s"]), "zone_time_s": pm(g["zone_time_s"]),
+                     "rsu_saw_critical_foe_earlier_s": pm(g["first_seen_onboard_s"] - g["first_seen_rsu_s"]),
+                     "collisions": int(g["collisions"].sum())})
+    return pd.DataFrame(rows)
 
 
 if __name__ == "__main__":

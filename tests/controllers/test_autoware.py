@@ -113,6 +113,18 @@ def test_a_car_changing_into_its_lane_is_a_leader(campus):
     assert cmd.accel_mps2 < idm_accel(5.0, 5.56, math.inf, 0.0, planner.idm) - 0.01
 
 
+def test_leaves_a_car_changing_into_its_lane_room_to_finish(campus):
+    """Standing 2.5 m behind a car that is half into its lane, it holds still (it keeps IDM's 2 m
+    plus the merge room: SUMO's drivers want their follower's minGap behind them to finish the
+    change); without the merge room it would creep up to 2 m."""
+    other = vehicle(campus, "other", ":C_9_0", 0.5, 0.0)  # standing, just into the turn off the same lane
+    ego = vehicle(campus, "ego", "w_in_1", STOP_LINE + 0.5 - 4.5 - 2.5, 0.0, cav=True)  # 2.5 m bumper gap
+    with_room = planner_for(campus).plan("ego", users([ego, other]), users([other]), campus.route("w_e"))
+    without = OnboardPlanner(campus, DT, AutowareParams(merge_room_m=0.0)).plan(
+        "ego", users([ego, other]), users([other]), campus.route("w_e"))
+    assert with_room.accel_mps2 <= 0.0 < without.accel_mps2
+
+
 def test_stops_for_a_perceived_pedestrian_on_its_crosswalk(campus):
     planner = planner_for(campus)
     ped = pedestrian("ped", CROSSWALK_NORTH)
@@ -235,19 +247,3 @@ def test_does_not_enter_a_junction_it_could_not_clear(campus):
     room = vehicle(campus, "far", exit_lane, 40.0, 0.0)  # standing far enough past the junction
     reached, _ = drive(planner_for(campus), campus, "n_s", "n_in_1", 80.0, 5.0, [room], seconds=10.0)
     assert reached > STOP_LINE + 5.0
-
-
-@pytest.mark.parametrize("turner_pos, brakes", [(7.2, True), (12.0, False)])
-def test_a_turning_car_waiting_in_the_junction_with_its_rear_in_the_corridor_is_a_leader(turner_pos, brakes):
-    """Fukuoka, from the south: a car turning right (to the east) stands at its waiting point inside
-    the junction, turned ~40 degrees off the straight path it left. Its centre is beside the ego's
-    corridor but its rear corner is in it; further round the turn it is clear."""
-    site = load_site("fukuoka")
-    planner = planner_for(site)
-    ego = vehicle(site, "ego", ":C_1_0", 1.2, 6.0, cav=True)  # straight on, just into the junction
-    turner = vehicle(site, "turner", ":C_17_0", turner_pos, 0.0)
-    cmd = planner.plan("ego", users([ego, turner]), users([turner]), site.route("s_n"))
-    free = idm_accel(6.0, site.net.getLane(":C_1_0").getSpeed(), math.inf, 0.0, planner.idm)
-    assert (cmd.accel_mps2 < 0.0) == brakes
-    if not brakes:
-        assert cmd.accel_mps2 == pytest.approx(free, abs=1e-6)

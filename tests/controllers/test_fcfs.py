@@ -253,17 +253,6 @@ def test_an_hdv_turn_signal_narrows_the_movements_it_may_make(site, signal, metr
     assert (plan_slot > earliest + 0.5) == waits, (plan_slot, earliest)
 
 
-def test_a_vehicle_ahead_on_the_same_movement_is_followed_not_waited_for(site):
-    """The HDV ahead holds the areas of the CAV's own movement: it is the CAV's leader there, and
-    car-following keeps the gap; its occupancy does not push the CAV's slot back."""
-    ctrl = controller(site)
-    ctrl.ctx.cav_routes = {"a": site.route("sn")}
-    rows = [dict(id="a", lane="SC_1", pos=to_stop_line(site, "SC_1", 30.0), speed=10.0),
-            dict(id="h", lane="SC_1", pos=to_stop_line(site, "SC_1", 12.0), speed=10.0, cav=False)]
-    ctrl.act(snapshot(site, rows), ["a"])
-    assert ctrl.slots["a"] == pytest.approx(travel_time(30.0, 10.0, 2.6, 13.89), abs=1e-6)
-
-
 @pytest.mark.parametrize("depth, holds", [(0.1, False), (1.5, True)])
 def test_a_standing_hdv_holds_an_area_only_with_its_body_in_the_cavs_way(site, depth, holds):
     """An HDV turning right from the east stands with its front ``depth`` metres into the area where

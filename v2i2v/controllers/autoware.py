@@ -48,7 +48,7 @@ from v2i2v.controllers.base import Command, Controller
 from v2i2v.controllers.kinematics import IDMParams, stopping_distance, travel_time
 from v2i2v.sites.conflicts import ConflictMap, LanePath, conflict_map
 from v2i2v.sites.site import Route, Site
-from v2i2v.world import Kind, RoadUsers, footprints
+from v2i2v.world import Kind, RoadUsers
 
 ONBOARD_SPEED_MODE = 32
 """SUMO speed mode of a CAV its onboard planner drives: every safety check off."""
@@ -240,7 +240,6 @@ class _EgoPath:
     lane_change: tuple[str, int, float] | None  # (target lane, direction, end of the current lane [m])
     line: _PathLine
     edge: str  # edge of the first lane
-    sibling_lanes: frozenset[str]  # internal lanes of movements that leave one of its lanes another way
 
 
 class OnboardPlanner:
@@ -331,11 +330,8 @@ class OnboardPlanner:
                 span = next(((a, b) for kk, a, b in self.map.crossings[ci].areas if kk == k), None)
                 if span is not None:
                     peds.append(_PedArea(k, ci, s_in, s_out, span[0], span[1]))
-            movements = {hit[0].id for hit in map(self.map.movement_of, path.lanes) if hit is not None}
-            siblings = frozenset(lane_k for mv in movements for sib, _ in self.map.siblings.get(mv, ())
-                                 for lane_k in self.map.movements[sib].lanes) - set(path.lanes)
             ego = _EgoPath(path, frozenset(path.lanes), entries, tuple(peds), self._lane_change_of(path),
-                           self._line_of(path), lane.rpartition("_")[0], siblings)
+                           self._line_of(path), lane.rpartition("_")[0])
         self._ego_paths[key] = ego
         return ego
 
@@ -528,20 +524,21 @@ class OnboardPlanner:
             return best, speed
         line = ego.line
         xy = np.array([(scene.x[r], scene.y[r]) for r in rows] + [ego_xy])  # (c + 1, 2), the ego last
-        s_proj, lat, seg = _project(line, xy)
+        rel = xy[:, None, :] - line.a[None]  # (c + 1, m, 2)
+        t = np.clip((rel * line.d[None]).sum(-1) / line.length ** 2, 0.0, 1.0)  # (c + 1, m)
+        off = rel - t[..., None] * line.d[None]
+        dist = np.hypot(off[..., 0], off[..., 1])
+        seg = dist.argmin(axis=1)  # (c + 1,)
+        c = np.arange(len(xy))
+        s_proj = line.s0[seg] + t[c, seg] * line.length[seg]
+        # signed lateral offset from the path's centreline, positive to its left [m]
+        lat = np.sign(line.d[seg, 0] * off[c, seg, 1] - line.d[seg, 1] * off[c, seg, 0]) * dist[c, seg]
         lat_ego = float(lat[-1])
         for k, r in enumerate(rows):
             ahead = float(s_proj[k]) - s_f
-            turn = (scene.heading[r] - float(line.angle[seg[k]]) + math.pi) % (2 * math.pi) - math.pi
-            if scene.lane[r] in ego.sibling_lanes:
-                # Diverging from its lane, it has no conflict area with the ego, yet a car waiting
-                # turned in the junction may leave its rear in the ego's corridor.
-                gap = self._corner_gap(line, r, scene, s_f, lat_ego, ego_width)
-                if gap < best:
-                    best, speed = gap, max(scene.speed[r] * math.cos(turn), 0.0)
-                continue
             if ahead <= 0.0:
                 continue
+            turn = (scene.heading[r] - float(line.angle[seg[k]]) + math.pi) % (2 * math.pi) - math.pi
             if abs(turn) > p.aligned_rad:
                 continue
             if abs(float(lat[k]) - lat_ego) > (scene.width[r] + ego_width) / 2.0 + p.overlap_margin_m:
@@ -550,16 +547,6 @@ class OnboardPlanner:
             if gap < best:
                 best, speed = gap, scene.speed[r] * math.cos(turn)
         return best, speed
-
-    def _corner_gap(self, line: _PathLine, r: int, scene: _Scene, s_f: float, lat_ego: float,
-                    ego_width: float) -> float:
-        """Distance from the ego's front to the nearest footprint corner of vehicle ``r`` ahead that lies
-        in the ego's corridor (its width plus ``overlap_margin_m`` each side); inf if none does."""
-        corners = footprints(np.array([[scene.x[r], scene.y[r]]]), np.array([scene.heading[r]]),
-                             np.array([scene.length[r]]), np.array([scene.width[r]]))[0]  # (4, 2)
-        s, lat, _ = _project(line, corners)
-        inside = (np.abs(lat - lat_ego) <= ego_width / 2.0 + self.params.overlap_margin_m) & (s > s_f)
-        return float(s[inside].min() - s_f) if inside.any() else math.inf
 
     def _stop_accel(self, v: float, v0: float, d: float) -> float:
         """IDM behind a standing obstacle placed so that the front stops ``d`` [m] ahead; the last
@@ -828,20 +815,6 @@ class OnboardPlanner:
             return False
         pts = shapely.points(np.array([(scene.x[r], scene.y[r]) for r in rows]))
         return any(bool(shapely.dwithin(self.map.areas[k].polygon, pts, 1.0).any()) for k in set(areas))
-
-
-def _project(line: _PathLine, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Points ``xy`` (n, 2) on the path line: (path distance [m], signed lateral offset from the
-    centreline, positive to its left [m], index of the nearest segment), each (n,)."""
-    rel = xy[:, None, :] - line.a[None]  # (n, m, 2)
-    t = np.clip((rel * line.d[None]).sum(-1) / line.length ** 2, 0.0, 1.0)  # (n, m)
-    off = rel - t[..., None] * line.d[None]
-    dist = np.hypot(off[..., 0], off[..., 1])
-    seg = dist.argmin(axis=1)
-    c = np.arange(len(xy))
-    s = line.s0[seg] + t[c, seg] * line.length[seg]
-    lat = np.sign(line.d[seg, 0] * off[c, seg, 1] - line.d[seg, 1] * off[c, seg, 0]) * dist[c, seg]
-    return s, lat, seg
 
 
 def _scene(view: RoadUsers, ego_id: str) -> _Scene:

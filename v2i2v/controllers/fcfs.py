@@ -4,8 +4,7 @@ The RSU reserves the junction's conflict areas (:mod:`v2i2v.sites.conflicts`)
 first come, first served: CAVs in the order they came under its control each
 get the earliest time they can reach their first conflict area such that none
 of their areas is held, a buffer either side, by an earlier reservation or by
-a road user the RSU does not drive on the area's other movement (one ahead on
-its own movement it follows, car-following, not a conflict). HDVs, cyclists, CAVs it does not drive and
+a road user the RSU does not drive. HDVs, cyclists, CAVs it does not drive and
 pedestrians on (or stepping onto) a crossing keep their areas with priority:
 their occupancy is predicted from the current state (for an HDV of unknown
 route, every connection of its lane its turn signal allows). Each controlled CAV then gets the
@@ -34,7 +33,6 @@ from v2i2v.sites.conflicts import ConflictMap, LanePath, conflict_map
 from v2i2v.world import SIGNAL_LEFT, SIGNAL_RIGHT, Kind, RoadUsers, footprints
 
 _STOP_STATES = frozenset("ru")
-PED_SIDE = 1  # a pedestrian area's crossing is its second movement
 _STANDING_MPS = 0.1  # slower than this a vehicle stands [m/s]
 _YELLOW_STATES = frozenset("yY")
 
@@ -130,7 +128,7 @@ class FCFSController(Controller):
         rows = view.index()
         occupancy = self._lane_occupancy(view)
         signals: dict[str, str] = {}
-        held: dict[int, list[tuple[float, float, int]]] = {}  # area -> (from, to, side of the area)
+        held: dict[int, list[tuple[float, float]]] = {}
         self._hold_others(view, active, occupancy, held, signals)
         self._hold_pedestrians(view, held, signals)
 
@@ -217,7 +215,6 @@ class FCFSController(Controller):
         v_lane = rep([p.speeds[0] for p, *_ in picked])
         v_chain = rep([min(p.speeds) for p, *_ in picked])
         k = np.concatenate([p.area_index for p, *_ in picked])
-        side = np.concatenate([p.area_side for p, *_ in picked])
         d_in = np.concatenate([p.area_in for p, *_ in picked]) - s_f
         d_out = np.concatenate([p.area_out for p, *_ in picked]) - s_f + veh_len
         t_in = travel_time(d_in, v, a, np.maximum(v, v_lane))
@@ -230,8 +227,8 @@ class FCFSController(Controller):
             bodies = shapely.polygons(footprints(view.xy[row], view.heading[row], view.length[row], view.width[row]))
             cores = [self.map.core(area) for area in k[standing_inside].tolist()]
             keep[standing_inside[~shapely.intersects(bodies, cores)]] = False
-        for area, t0, t1, s in zip(k[keep].tolist(), t_in[keep].tolist(), t_out[keep].tolist(), side[keep].tolist()):
-            held.setdefault(area, []).append((t0, t1, s))
+        for area, t0, t1 in zip(k[keep].tolist(), t_in[keep].tolist(), t_out[keep].tolist()):
+            held.setdefault(area, []).append((t0, t1))
 
     def _signalled(self, paths: list[LanePath], lane_pos: float, signal: int) -> list[LanePath]:
         """The paths an HDV of unknown route may take from its lane: near the stop line, those its
@@ -272,7 +269,7 @@ class FCFSController(Controller):
                 on = lanes[j] == c.lane or (lat[j] <= c.width_m / 2 and 0.0 <= s[j] <= c.length_m)
                 if on and (speed[j] < cfg.ped_standing_mps or abs(vs[j]) < 0.1):
                     for k, _, _ in c.areas:  # standing on the crossing: may go either way
-                        held.setdefault(k, []).append((0.0, cfg.horizon_s, PED_SIDE))
+                        held.setdefault(k, []).append((0.0, cfg.horizon_s))
                     continue
                 if not on:
                     walking_on = (s[j] < 0.0 and vs[j] > 0.1) or (s[j] > c.length_m and vs[j] < -0.1)
@@ -293,7 +290,7 @@ class FCFSController(Controller):
                             continue
                         a, b = max(0.0, s[j] - c_out - r) / vp, (s[j] - c_in + r) / vp
                     if a <= cfg.horizon_s:
-                        held.setdefault(k, []).append((float(a), float(b), PED_SIDE))
+                        held.setdefault(k, []).append((float(a), float(b)))
 
     # -- controlled CAVs -------------------------------------------------------------------------
 
@@ -501,14 +498,12 @@ class FCFSController(Controller):
             if lead_gap < plan.leader_gap:
                 plan.leader_gap, plan.leader_speed = lead_gap, lead_v
 
-    def _schedule(self, plan: _Plan, held: dict[int, list[tuple[float, float, int]]], now: float) -> None:
-        """Give ``plan`` its slot and add its occupancy to ``held``; what is held on the plan's own
-        side of an area (a road user ahead on the same movement) does not conflict."""
+    def _schedule(self, plan: _Plan, held: dict[int, list[tuple[float, float]]], now: float) -> None:
+        """Give ``plan`` its slot and add its occupancy to ``held``."""
         cfg, cav = self.config, self.ctx.site.config.cav
         a_max, b, buf = cav.accel_mps2, cav.decel_mps2, cfg.buffer_s
         v, vm = plan.v, plan.v_max
         windows: list[tuple[int, float, float]] = []
-        own = dict(zip(plan.path.area_index.tolist(), plan.path.area_side.tolist())) if plan.path else {}
         if plan.s_first is None:
             self.slots.pop(plan.vid, None)
             for k, _, s_out in plan.areas:
@@ -533,16 +528,15 @@ class FCFSController(Controller):
                 for _ in range(cfg.max_iterations):
                     shift = 0.0
                     for k, t_in, t_out in occ:
-                        for h_in, h_out, side in held.get(k, ()):
-                            if side != own[k] and t_in < h_out + buf and t_out + buf > h_in:
+                        for h_in, h_out in held.get(k, ()):
+                            if t_in < h_out + buf and t_out + buf > h_in:
                                 shift = max(shift, h_out + buf - t_in)
                     if shift <= 1e-6:
                         break
                     T += max(shift, 0.05)
                     occ = occupancy(T)
                 else:  # no slot found by stepping: after everything it meets
-                    T = max([h_out for k, _, _ in future for _, h_out, side in held.get(k, ()) if side != own[k]]
-                            + [T]) + buf
+                    T = max([h_out for k, _, _ in future for _, h_out in held.get(k, ())] + [T]) + buf
                     occ = occupancy(T)
             plan.slot = T
             v_arr = arrival_speed(v, s0, T, vm, a_max, b)
@@ -552,7 +546,7 @@ class FCFSController(Controller):
             windows.extend(occ)
             self.slots[plan.vid] = now + T
         for k, t_in, t_out in windows:
-            held.setdefault(k, []).append((t_in, t_out, own[k]))
+            held.setdefault(k, []).append((t_in, t_out))
         areas = self.map.areas
         self.reservations[plan.vid] = [(areas[k].id, now + t_in, now + t_out) for k, t_in, t_out in windows]
 

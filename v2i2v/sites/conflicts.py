@@ -100,7 +100,6 @@ class LanePath:
     area_index: np.ndarray  # (m,) int, ``areas``' area indices, as an array
     area_in: np.ndarray  # (m,) ``areas``' s_in [m]
     area_out: np.ndarray  # (m,) ``areas``' s_out [m]
-    area_side: np.ndarray  # (m,) int, which of each area's two movements the path takes (0 or 1)
     first_in: float  # smallest s_in, inf without areas [m]
     last_out: float  # largest s_out, -inf without areas [m]
     turn: str = ""  # link direction of the first movement on the path ("" without one)
@@ -384,7 +383,6 @@ class ConflictMap:
         starts, scales, speeds = [], [], []
         s = 0.0
         areas: dict[int, tuple[float, float]] = {}
-        side: dict[int, int] = {}
         entries = []
         seen: set[str] = set()
         turn = ""
@@ -404,7 +402,6 @@ class ConflictMap:
                     entries.append((mv_start, mv.id))
                 for area, s_in, s_out in self._spans[mv.id]:
                     areas[area] = (s_in + mv_start, s_out + mv_start)
-                    side[area] = 0 if self.areas[area].lanes[0] == mv.id else 1
             s += geom
         ordered = tuple(sorted(((k, a, b) for k, (a, b) in areas.items()), key=lambda t: t[1]))
         return LanePath(
@@ -412,7 +409,6 @@ class ConflictMap:
             area_index=np.array([k for k, _, _ in ordered], dtype=int),
             area_in=np.array([a for _, a, _ in ordered], dtype=float),
             area_out=np.array([b for _, _, b in ordered], dtype=float),
-            area_side=np.array([side[k] for k, _, _ in ordered], dtype=int),
             first_in=min((a for _, a, _ in ordered), default=np.inf),
             last_out=max((b for _, _, b in ordered), default=-np.inf),
             turn=turn,
