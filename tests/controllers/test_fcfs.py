@@ -253,29 +253,6 @@ def test_an_hdv_turn_signal_narrows_the_movements_it_may_make(site, signal, metr
     assert (plan_slot > earliest + 0.5) == waits, (plan_slot, earliest)
 
 
-@pytest.mark.parametrize("depth, holds", [(0.1, False), (1.5, True)])
-def test_a_standing_hdv_holds_an_area_only_with_its_body_in_the_cavs_way(site, depth, holds):
-    """An HDV turning right from the east stands with its front ``depth`` metres into the area where
-    its path merges with the CAV's: at the area's edge its body leaves the CAV's swept band free
-    (it waits there for the CAV, and holding the area would deadlock the two); deeper in, the CAV
-    must wait for it."""
-    cm = conflict_map(site)
-    cav_path, hdv_path = cm.path(ROUTES["sn"], "SC_1"), cm.path(ROUTES["en"], "EC_1")
-    k, s_in, _ = next(a for a in hdv_path.areas if cm.areas[a[0]].kind == "merging"
-                      and a[0] in set(cav_path.area_index.tolist()))
-    s = s_in + depth
-    j = max(i for i, start in enumerate(hdv_path.starts) if start <= s)
-    lane, pos = hdv_path.lanes[j], (s - hdv_path.starts[j]) / hdv_path.scales[j]
-    assert lane.startswith(":")  # inside the junction
-    ctrl = controller(site)
-    ctrl.ctx.cav_routes = {"a": site.route("sn")}
-    rows = [dict(id="a", lane="SC_1", pos=to_stop_line(site, "SC_1", 30.0), speed=10.0),
-            dict(id="h", lane=lane, pos=pos, speed=0.0, cav=False)]
-    ctrl.act(snapshot(site, rows), ["a"])
-    earliest = travel_time(30.0, 10.0, 2.6, 13.89)
-    assert (ctrl.slots["a"] > earliest + 0.5) == holds, (ctrl.slots["a"], earliest)
-
-
 def test_standing_hdv_before_the_junction_does_not_block(site):
     ctrl = controller(site)
     ctrl.ctx.cav_routes = {"a": site.route("sn")}

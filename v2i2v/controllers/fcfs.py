@@ -33,7 +33,6 @@ from v2i2v.sites.conflicts import ConflictMap, LanePath, conflict_map
 from v2i2v.world import SIGNAL_LEFT, SIGNAL_RIGHT, Kind, RoadUsers, footprints
 
 _STOP_STATES = frozenset("ru")
-_STANDING_MPS = 0.1  # slower than this a vehicle stands [m/s]
 _YELLOW_STATES = frozenset("yY")
 
 
@@ -176,16 +175,14 @@ class FCFSController(Controller):
         Entry: at its current speed (no faster than the vehicle ahead of it on its lane),
         with its current acceleration if it is speeding up; a vehicle standing before an
         area holds it only once it moves. Exit: a slow start from the entry speed; a
-        vehicle inside an area holds it until then even when standing, unless it stands
-        with its body clear of what the other movement sweeps (waiting at the edge of a
-        merge for the CAV, say: holding the area then would deadlock the two). Vehicles
-        queued behind a controlled CAV on its lane are left out: they cannot enter before it.
+        vehicle inside an area holds it until then even when standing. Vehicles queued
+        behind a controlled CAV on its lane are left out: they cannot enter before it.
         """
         cfg, hdv = self.config, self.ctx.site.config.hdv
         speed, accel, length = view.speed.tolist(), view.accel.tolist(), view.length.tolist()
         routes = self.ctx.cav_routes
         signals_of = view.signals.tolist() if len(view.signals) == len(view) else [-1] * len(view)
-        picked: list[tuple[LanePath, float, float, float, float, int]] = []  # (path, s_front, v, a, length, row)
+        picked: list[tuple[LanePath, float, float, float, float]] = []  # (path, s_front, v, a, length)
         for lane, items in occupancy.items():
             for j in range(len(items) - 1, -1, -1):  # front to back
                 pos, i = items[j]
@@ -206,7 +203,7 @@ class FCFSController(Controller):
                         continue
                     if p.entries and p.entries[0][0] > s_f and self._signal(p.entries[0][1], signals) in _STOP_STATES:
                         continue  # waits at its red light
-                    picked.append((p, s_f, v, a, length[i], i))
+                    picked.append((p, s_f, v, a, length[i]))
         if not picked:
             return
         counts = [len(p.area_index) for p, *_ in picked]
@@ -221,12 +218,6 @@ class FCFSController(Controller):
         t_out = t_in + travel_time(d_out - np.maximum(d_in, 0.0), np.minimum(v, v_chain), cfg.hdv_exit_accel_mps2,
                                    v_chain)
         keep = (d_out > 0.0) & ((d_in <= 0.0) | (t_in <= cfg.horizon_s))  # inside, or coming
-        standing_inside = np.flatnonzero(keep & (d_in <= 0.0) & (v < _STANDING_MPS))
-        if len(standing_inside):
-            row = np.repeat(np.array([x[5] for x in picked], dtype=int), counts)[standing_inside]
-            bodies = shapely.polygons(footprints(view.xy[row], view.heading[row], view.length[row], view.width[row]))
-            cores = [self.map.core(area) for area in k[standing_inside].tolist()]
-            keep[standing_inside[~shapely.intersects(bodies, cores)]] = False
         for area, t0, t1 in zip(k[keep].tolist(), t_in[keep].tolist(), t_out[keep].tolist()):
             held.setdefault(area, []).append((t0, t1))
 

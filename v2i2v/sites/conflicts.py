@@ -325,11 +325,6 @@ class ConflictMap:
         lane = self._lane(lane_id)
         return self.shape_length(lane_id) / lane.getLength() if lane is not None and lane.getLength() > 0 else 1.0
 
-    def core(self, k: int) -> Polygon:
-        """The part of area ``k`` that vehicles on both its movements sweep (the area itself where the
-        two bands share no part of it): a vehicle whose body is outside it leaves the other room."""
-        return self._swept.get(k, self.areas[k].polygon)
-
     def movement_of(self, lane_id: str) -> tuple[Movement, int, float] | None:
         """(movement, index in its chain, offset of the lane's start from the movement's start [m])."""
         return self._chain_pos.get(lane_id)
