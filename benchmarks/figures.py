@@ -33,12 +33,10 @@ def main() -> None:
         print(poc_table(args.folder, args.vehicle).to_string(index=False))
         return
     rows = []
-    for path in sorted(args.folder.glob("*/*/seed*/passages.parquet")):
-        frame = pd.read_parquet(path)
+    for (site, controller, seed), frame in _runs(args.folder):
         if args.first is not None:
             frame = frame.iloc[: args.first]
         s = summarize(frame)
-        site, controller, seed = path.parts[-4], path.parts[-3], path.parts[-2]
         rows.append({"site": site, "controller": controller, "seed": seed, "passages": s["passages"],
                      "conflict_rate": s["conflict_rate"], "collisions": s["collisions"],
                      "travel_time_mean_s": s["travel_time_mean_s"], "drac_mean": s["drac_mean"],
@@ -47,20 +45,26 @@ def main() -> None:
     print(table.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
 
 
+def _runs(folder: Path):
+    """((site, controller, seed folder), passages) of every run below ``folder``."""
+    for path in sorted(folder.glob("*/*/seed*/passages.parquet")):
+        yield (path.parts[-4], path.parts[-3], path.parts[-2]), pd.read_parquet(path)
+
+
+def _mean_std(values: pd.Series) -> str:
+    return f"{values.mean():.2f} ± {values.std(ddof=1):.2f}" if len(values) > 1 else "-"
+
+
 def poc_table(folder: Path, vehicle: str) -> pd.DataFrame:
     """Per site and controller, the proof-of-concept metrics of ``vehicle``'s passages, mean ± std."""
-    frames = []
-    for path in sorted(folder.glob("*/*/seed*/passages.parquet")):
-        frame = pd.read_parquet(path)
-        frames.append(frame[frame["vehicle_id"].str.split(".").str[0] == vehicle])
+    frames = [frame[frame["vehicle_id"].str.split(".").str[0] == vehicle] for _, frame in _runs(folder)]
     rows = []
     for (site, controller), g in pd.concat(frames).groupby(["site", "controller"], sort=False):
         stops = g["ped_stop_distance_m"].dropna()
-        pm = lambda s: f"{s.mean():.2f} ± {s.std(ddof=1):.2f}" if len(s) > 1 else "-"  # noqa: E731
         rows.append({"site": site, "controller": controller, "seeds": g["seed"].nunique(), "passages": len(g),
-                     "stopped_for_pedestrian": len(stops), "ped_stop_distance_m": pm(stops),
-                     "stop_time_s": pm(g["stop_time_s"]), "zone_time_s": pm(g["zone_time_s"]),
-                     "rsu_saw_critical_foe_earlier_s": pm(g["first_seen_onboard_s"] - g["first_seen_rsu_s"]),
+                     "stopped_for_pedestrian": len(stops), "ped_stop_distance_m": _mean_std(stops),
+                     "stop_time_s": _mean_std(g["stop_time_s"]), "zone_time_s": _mean_std(g["zone_time_s"]),
+                     "rsu_saw_critical_foe_earlier_s": _mean_std(g["first_seen_onboard_s"] - g["first_seen_rsu_s"]),
                      "collisions": int(g["collisions"].sum())})
     return pd.DataFrame(rows)
 

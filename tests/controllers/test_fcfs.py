@@ -220,12 +220,17 @@ def test_walking_pedestrian_is_let_through(site):
     assert cmd["a"].accel_mps2 < 0.0
 
 
-def test_hdv_keeps_priority(site):
+def act_for_cav_from_south(site: Site, *others: dict) -> tuple[FCFSController, dict]:
+    """One decision for CAV "a", 30 m before the south stop line at 10 m/s going north, among ``others``."""
     ctrl = controller(site)
     ctrl.ctx.cav_routes = {"a": site.route("sn")}
-    rows = [dict(id="a", lane="SC_1", pos=to_stop_line(site, "SC_1", 30.0), speed=10.0),
-            dict(id="h", lane="WC_1", pos=to_stop_line(site, "WC_1", 32.0), speed=10.0, cav=False)]
-    cmd = ctrl.act(snapshot(site, rows), ["a"])
+    rows = [dict(id="a", lane="SC_1", pos=to_stop_line(site, "SC_1", 30.0), speed=10.0), *others]
+    return ctrl, ctrl.act(snapshot(site, rows), ["a"])
+
+
+def test_hdv_keeps_priority(site):
+    ctrl, cmd = act_for_cav_from_south(
+        site, dict(id="h", lane="WC_1", pos=to_stop_line(site, "WC_1", 32.0), speed=10.0, cav=False))
     assert cmd["a"].accel_mps2 < 0.0
     # The HDV may turn anywhere from its lane: the CAV waits for it at every shared area.
     h_arrival = travel_time(32.0 + 4.0, 10.0, 0.0, 13.89)
@@ -242,23 +247,17 @@ def test_hdv_keeps_priority(site):
 def test_an_hdv_turn_signal_narrows_the_movements_it_may_make(site, signal, metres, waits):
     """Left-hand traffic: an HDV from the north turning right (to the west) crosses the path of a
     CAV from the south going north; going straight or turning left it does not."""
-    ctrl = controller(site)
-    ctrl.ctx.cav_routes = {"a": site.route("sn")}
     hdv = dict(id="h", lane="NC_1", pos=to_stop_line(site, "NC_1", metres), speed=min(metres / 2.0, 13.0), cav=False)
     if signal is not None:
         hdv["signal"] = signal
-    rows = [dict(id="a", lane="SC_1", pos=to_stop_line(site, "SC_1", 30.0), speed=10.0), hdv]
-    ctrl.act(snapshot(site, rows), ["a"])
-    plan_slot, earliest = ctrl.slots["a"], travel_time(30.0, 10.0, 2.6, 13.89)
-    assert (plan_slot > earliest + 0.5) == waits, (plan_slot, earliest)
+    ctrl, _ = act_for_cav_from_south(site, hdv)
+    earliest = travel_time(30.0, 10.0, site.config.cav.accel_mps2, 13.89)
+    assert (ctrl.slots["a"] > earliest + 0.5) == waits, (ctrl.slots["a"], earliest)
 
 
 def test_standing_hdv_before_the_junction_does_not_block(site):
-    ctrl = controller(site)
-    ctrl.ctx.cav_routes = {"a": site.route("sn")}
-    rows = [dict(id="a", lane="SC_1", pos=to_stop_line(site, "SC_1", 30.0), speed=10.0),
-            dict(id="h", lane="WC_1", pos=to_stop_line(site, "WC_1", 1.0), speed=0.0, cav=False)]
-    cmd = ctrl.act(snapshot(site, rows), ["a"])
+    _, cmd = act_for_cav_from_south(
+        site, dict(id="h", lane="WC_1", pos=to_stop_line(site, "WC_1", 1.0), speed=0.0, cav=False))
     assert cmd["a"].accel_mps2 > 0.0
 
 

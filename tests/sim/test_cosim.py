@@ -143,7 +143,7 @@ def test_turning_hdvs_show_their_turn_signal_near_the_stop_line():
             cosim.step()
             users = cosim.users
             for i, vid in enumerate(users.ids):
-                if users.kind[i] != Kind.CAR or users.is_cav[i] or not users.lane[i].split("_")[1:2] == ["in"]:
+                if users.kind[i] != Kind.CAR or users.is_cav[i] or not users.lane[i].rpartition("_")[0].endswith("_in"):
                     continue
                 path = cmap.path(api.vehicle.getRoute(vid), users.lane[i])
                 if path is None or not path.entries or path.entries[0][0] - path.front_s(users.lane_pos[i]) > within:

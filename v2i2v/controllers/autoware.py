@@ -330,7 +330,7 @@ class OnboardPlanner:
                 span = next(((a, b) for kk, a, b in self.map.crossings[ci].areas if kk == k), None)
                 if span is not None:
                     peds.append(_PedArea(k, ci, s_in, s_out, span[0], span[1]))
-            ego = _EgoPath(path, frozenset(path.lanes), entries, tuple(peds), self._lane_change_of(path),
+            ego = _EgoPath(path, frozenset(path.lanes), entries, tuple(peds), self.map.lane_change_of(path),
                            self._line_of(path), lane.rpartition("_")[0])
         self._ego_paths[key] = ego
         return ego
@@ -349,20 +349,6 @@ class OnboardPlanner:
         a_, d_ = np.concatenate(a), np.concatenate(d)
         length = np.hypot(d_[:, 0], d_[:, 1])
         return _PathLine(a_, d_, length, np.concatenate(s0), np.arctan2(d_[:, 1], d_[:, 0]))
-
-    def _lane_change_of(self, path: LanePath) -> tuple[str, int, float] | None:
-        """The lane change the path needs on its first lane: the next movement starts from another lane."""
-        if len(path.lanes) < 2 or path.lanes[0].startswith(":"):
-            return None
-        hit = self.map.movement_of(path.lanes[1])
-        if hit is None:
-            return None
-        from_lane, here = hit[0].from_lane, path.lanes[0]
-        edge, _, idx = here.rpartition("_")
-        t_edge, _, t_idx = from_lane.rpartition("_")
-        if from_lane == here or t_edge != edge:
-            return None
-        return from_lane, (1 if int(t_idx) > int(idx) else -1), path.starts[1]
 
     def _foe_paths(self, ego: LanePath, lane: str) -> tuple[tuple[LanePath, tuple[_Shared, ...]], ...]:
         """The possible paths of a vehicle on ``lane`` that share conflict areas with ``ego``, with those areas."""

@@ -7,9 +7,10 @@ of their areas is held, a buffer either side, by an earlier reservation or by
 a road user the RSU does not drive. HDVs, cyclists, CAVs it does not drive and
 pedestrians on (or stepping onto) a crossing keep their areas with priority:
 their occupancy is predicted from the current state (for an HDV of unknown
-route, every connection of its lane its turn signal allows). Each controlled CAV then gets the
-acceleration that reaches its first area no earlier than its slot, bounded by
-car-following to the leader on its path, red signals and its own limits.
+route, every connection of its lane that its turn signal allows). Each
+controlled CAV then gets the acceleration that reaches its first area no
+earlier than its slot, bounded by car-following to the leader on its path, red
+signals and its own limits.
 
 The plan is rebuilt every decision from the current state (a rolling horizon);
 a CAV that can no longer stop before its next area keeps going and is planned
@@ -95,7 +96,6 @@ class FCFSController(Controller):
         # CAV id -> (area id, t_in, t_out) of its last plan [s, absolute]
         self.reservations: dict[str, list[tuple[str, float, float]]] = {}
         self._lc: dict[str, str] = {}  # CAV id -> target lane of the lane change under way
-        self._lc_need: dict[tuple[str, ...], tuple[str, int, float] | None] = {}
         self._upstream: dict[str, list[tuple[str, float]]] = {}
 
     def reset(self, ctx: ControlContext) -> None:
@@ -104,7 +104,6 @@ class FCFSController(Controller):
         self.slots.clear()
         self.reservations.clear()
         self._lc.clear()
-        self._lc_need.clear()
         self._upstream.clear()
         cav = ctx.site.config.cav
         self.idm = IDMParams(a_max=cav.accel_mps2, b_comf=cav.decel_mps2, min_gap_m=cav.min_gap_m,
@@ -417,22 +416,6 @@ class FCFSController(Controller):
                 elif gap < plan.leader_gap:
                     plan.leader_gap, plan.leader_speed = gap, m.v
 
-    def _lane_change_of(self, path: LanePath) -> tuple[str, int, float] | None:
-        """(target lane, direction, end of the current lane [m]) where the path's next movement
-        leaves from another lane of the current edge (an acceleration lane that ends)."""
-        key = path.lanes[:2]
-        if key not in self._lc_need:
-            need = None
-            on_normal_lane = len(path.lanes) > 1 and not path.lanes[0].startswith(":")
-            hit = self.map.movement_of(path.lanes[1]) if on_normal_lane else None
-            if hit is not None and hit[0].from_lane != path.lanes[0]:
-                edge, _, idx = path.lanes[0].rpartition("_")
-                t_edge, _, t_idx = hit[0].from_lane.rpartition("_")
-                if t_edge == edge:
-                    need = (hit[0].from_lane, 1 if int(t_idx) > int(idx) else -1, path.starts[1])
-            self._lc_need[key] = need
-        return self._lc_need[key]
-
     def _upstream_of(self, lane: str) -> list[tuple[str, float]]:
         """(lane, distance from its start to the start of ``lane`` [m]) for the movements into
         ``lane`` and the lanes they leave from."""
@@ -454,7 +437,7 @@ class FCFSController(Controller):
                           occupancy: dict) -> None:
         """Change lanes into a safe gap (for itself and its new follower) or get ready to stop
         before the lane ends; once started, go through with it."""
-        need = self._lane_change_of(path)
+        need = self.map.lane_change_of(path)
         if need is None:
             self._lc.pop(plan.vid, None)
             return

@@ -159,6 +159,7 @@ class ConflictMap:
         self.crossings: list[Crossing] = self._build_crossings()
         self._paths: dict[tuple[tuple[str, ...], str], LanePath | None] = {}
         self._lane_paths: dict[str, list[LanePath]] = {}
+        self._lane_changes: dict[tuple[str, ...], tuple[str, int, float] | None] = {}
 
     # -- construction ------------------------------------------------------------------------
 
@@ -324,6 +325,22 @@ class ConflictMap:
         """Shape length over SUMO length of a lane [-] (lane positions -> path distances)."""
         lane = self._lane(lane_id)
         return self.shape_length(lane_id) / lane.getLength() if lane is not None and lane.getLength() > 0 else 1.0
+
+    def lane_change_of(self, path: LanePath) -> tuple[str, int, float] | None:
+        """(target lane, direction: +1 towards the higher lane index, path distance where the current
+        lane ends [m]) when the path's next movement leaves from another lane of the current edge
+        (an acceleration lane that ends, say); None if the path needs no lane change."""
+        key = path.lanes[:2]
+        if key not in self._lane_changes:
+            need = None
+            hit = self.movement_of(path.lanes[1]) if len(path.lanes) > 1 and path.lanes[0][0] != ":" else None
+            if hit is not None and hit[0].from_lane != path.lanes[0]:
+                edge, _, idx = path.lanes[0].rpartition("_")
+                t_edge, _, t_idx = hit[0].from_lane.rpartition("_")
+                if t_edge == edge:
+                    need = (hit[0].from_lane, 1 if int(t_idx) > int(idx) else -1, path.starts[1])
+            self._lane_changes[key] = need
+        return self._lane_changes[key]
 
     def movement_of(self, lane_id: str) -> tuple[Movement, int, float] | None:
         """(movement, index in its chain, offset of the lane's start from the movement's start [m])."""
