@@ -1,10 +1,10 @@
-# v2i2v: make demo (a short simulation), make test (the test suite), make nets, make bench
+# v2i2v: make demo (a short simulation), make test (the test suite), make nets, make bench, make dist (the wheel)
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install test demo nets bench clean
+.PHONY: install test demo nets bench dist clean
 
 install: $(STAMP)
 
@@ -25,5 +25,9 @@ nets: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python -m v2i2v.bench
 
+# the wheel (bundled sites included, see setup.py) into dist/; no build isolation, so no download
+dist: $(STAMP)
+	$(BIN)/pip wheel -q --no-deps --no-build-isolation -w dist .
+
 clean:
-	rm -rf runs .pytest_cache
+	rm -rf runs .pytest_cache build dist

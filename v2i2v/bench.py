@@ -13,7 +13,14 @@ shared machine. Each case is run a second time with perception off, to give
 perception's cost per simulated second. Prints a table and writes
 ``runs/bench/bench.json``.
 
+The learning environment's costs follow (:func:`run_env_case`): per agent count (1, 3
+and 6 CAVs among 14 HDVs, tokushima by default) the reset's wall time (warm state loaded,
+CAVs placed, run to the first decision) and each decision's wall time, split into SUMO's
+own step, the rest of the co-simulation step (twin, onboard planner, metrics) and the env's
+own code (observation, reward, bookkeeping), with decisions per wall second.
+
     python -m v2i2v.bench --sim-seconds 60 --sites fukuoka campus --controllers rule
+    python -m v2i2v.bench --env-only --env-episodes 5
 """
 
 from __future__ import annotations
@@ -121,6 +128,86 @@ def run_case(site: str, controller: str, sim_seconds: float, perception: bool = 
                        road_users_mean=users / max(steps, 1))
 
 
+@dataclasses.dataclass(frozen=True)
+class EnvBenchResult:
+    """Costs of the learning environment with ``agents`` CAVs per episode."""
+
+    site: str
+    agents: int  # CAVs per episode (N_t) [-]
+    hdvs: int  # background HDVs [-]
+    episodes: int  # episodes timed [-]
+    reset_ms: float  # mean wall time of reset() [ms]
+    decisions: int  # decisions timed (steps that ran exactly one decision interval) [-]
+    step_ms: float  # mean wall time of one decision, step() as a whole [ms]
+    sumo_ms: float  # of which SUMO's own step (simulationStep) [ms]
+    cosim_ms: float  # of which the rest of the co-simulation step (twin, onboard planner, metrics) [ms]
+    env_ms: float  # of which the env's own code (actions, observation, reward, bookkeeping) [ms]
+    mean_agents: float  # mean controlled CAVs per decision [-]
+
+    @property
+    def decisions_per_s(self) -> float:
+        return 1e3 / self.step_ms if self.step_ms > 0 else float("inf")
+
+    def as_dict(self) -> dict[str, Any]:
+        return {**dataclasses.asdict(self), "decisions_per_s": self.decisions_per_s}
+
+
+def run_env_case(site: str, agents: int, episodes: int = 3, hdvs: int = 14, seed: int = 0,
+                 cache_dir: str | None = None, max_episode_s: float = 30.0) -> EnvBenchResult:
+    """Time ``episodes`` episodes of the parallel env with ``agents`` CAVs and a constant-speed
+    policy (collisions do not end them, so the CAVs stay in the scene). The warm-start pool
+    is made before the timing starts."""
+    import numpy as np
+
+    import v2i2v
+
+    env = v2i2v.make_parallel_env(site, n_cavs_max=max(agents, 1), n_cavs=agents, hdvs=hdvs,
+                                  max_episode_s=max_episode_s, end_on_collision=False, cache_dir=cache_dir)
+    resets, step_s, sumo_s, cosim_s, counts = [], [], [], [], []
+    try:
+        env.reset(seed=seed + 10**6)  # makes the pool (once per cache) outside the timing
+        for ep in range(episodes):
+            t0 = time.perf_counter()
+            env.reset(seed=seed + ep)
+            resets.append(time.perf_counter() - t0)
+            acc: dict[str, float] = defaultdict(float)
+            env.cosim.sim.step = _timed(env.cosim.sim.step, acc, "sumo")
+            env.cosim.step = _timed(env.cosim.step, acc, "cosim")
+            while env.agents:
+                n, steps = len(env.agents), env.cosim.steps
+                before = dict(acc)
+                actions = {a: np.zeros(2, dtype=np.float32) for a in env.agents}
+                t0 = time.perf_counter()
+                env.step(actions)
+                wall = time.perf_counter() - t0
+                if env.cosim.steps - steps == env.decide_every:
+                    step_s.append(wall)
+                    sumo_s.append(acc["sumo"] - before.get("sumo", 0.0))
+                    cosim_s.append(acc["cosim"] - before.get("cosim", 0.0))
+                    counts.append(n)
+    finally:
+        env.close()
+    ms = lambda xs: 1e3 * float(np.mean(xs)) if xs else float("nan")  # noqa: E731
+    return EnvBenchResult(site=site, agents=agents, hdvs=hdvs, episodes=episodes, reset_ms=ms(resets),
+                          decisions=len(step_s), step_ms=ms(step_s), sumo_ms=ms(sumo_s),
+                          cosim_ms=ms(cosim_s) - ms(sumo_s), env_ms=ms(step_s) - ms(cosim_s),
+                          mean_agents=float(np.mean(counts)) if counts else float("nan"))
+
+
+def _env_table(results: list[EnvBenchResult]):
+    from rich.table import Table
+
+    table = Table(title="v2i2v learning env: wall ms per reset and per decision (constant-speed policy)")
+    for col in ("site", "CAVs", "HDVs", "episodes", "reset ms", "decisions", "agents/decision", "step ms",
+                "SUMO ms", "co-sim rest ms", "env ms", "decisions/s"):
+        table.add_column(col, justify="right")
+    for r in results:
+        table.add_row(r.site, str(r.agents), str(r.hdvs), str(r.episodes), f"{r.reset_ms:.0f}", str(r.decisions),
+                      f"{r.mean_agents:.2f}", f"{r.step_ms:.2f}", f"{r.sumo_ms:.2f}", f"{r.cosim_ms:.2f}",
+                      f"{r.env_ms:.2f}", f"{r.decisions_per_s:.0f}")
+    return table
+
+
 def _table(results: list[BenchResult], perception_cost: dict[tuple[str, str], float]):
     from rich.table import Table
 
@@ -154,6 +241,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--seed", type=int, default=0, help="seed of every run")
     parser.add_argument("--no-perception-off", action="store_true", help="skip the perception-off runs")
     parser.add_argument("--out", type=Path, default=Path("runs/bench"), help="folder for bench.json")
+    parser.add_argument("--env-site", default="tokushima", help="site of the learning-env costs")
+    parser.add_argument("--env-agents", type=int, nargs="+", default=[1, 3, 6], help="CAVs per env episode")
+    parser.add_argument("--env-episodes", type=int, default=3, help="episodes per agent count (0: skip the env)")
+    parser.add_argument("--env-only", action="store_true", help="only the learning env's costs")
     args = parser.parse_args(argv)
     if not args.sim_seconds > 0:
         parser.error("--sim-seconds must be positive")
@@ -166,7 +257,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     console = Console() if sys.stdout.isatty() else Console(width=220)  # a log file gets the whole table
     results: list[BenchResult] = []
     cost: dict[tuple[str, str], float] = {}
-    for site in sites:
+    for site in sites if not args.env_only else ():
         for controller in controllers:
             modes = (True,) if args.no_perception_off else (True, False)
             by_mode = {}
@@ -179,12 +270,20 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                 r = by_mode[True]
                 # the twin's own time, and the whole-loop difference (perception also changes the traffic)
                 cost[(r.site, controller)] = r.stage_s["perception"] / r.sim_seconds
-    console.print(_table(results, cost))
+    if results:
+        console.print(_table(results, cost))
+    env_results = []
+    for n in args.env_agents if args.env_episodes > 0 else ():
+        console.log(f"learning env on {args.env_site}: {n} CAVs, {args.env_episodes} episodes")
+        env_results.append(run_env_case(args.env_site, n, args.env_episodes, seed=args.seed))
+    if env_results:
+        console.print(_env_table(env_results))
 
     out = {
         "sim_seconds": args.sim_seconds,
         "seed": args.seed,
         "cases": [r.as_dict() for r in results],
+        "env": [r.as_dict() for r in env_results],
         "perception_cost": [
             {"site": s, "controller": c, "twin_tick_s_per_sim_s": v,
              "loop_on_minus_off_s_per_sim_s": next(

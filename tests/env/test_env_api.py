@@ -13,23 +13,30 @@ from pettingzoo.test import parallel_api_test
 import v2i2v
 from v2i2v.config import ConfigError
 from v2i2v.env import EnvConfig
-from v2i2v.sites.site import NETWORKS_DIR
 
 SITES = ["tokushima", "campus", "hyogo", "fukuoka"]
 SHORT = dict(n_cavs=2, max_episode_s=25.0)
 
 
-def needs(site: str):
-    return pytest.mark.skipif(not (NETWORKS_DIR / site / "site.yaml").is_file(),
-                              reason=f"networks/{site}/site.yaml not there yet")
+SITE_PARAMS = SITES
 
 
-SITE_PARAMS = [pytest.param(s, marks=needs(s)) for s in SITES]
+def tolerate_pettingzoo_probe(env):
+    """parallel_api_test resets once with ``options={"options": 1}`` to see that reset takes
+    options; the env rejects unknown reset options (tests/env/test_episodes.py), so that one
+    probe is passed on as no options."""
+    reset = env.reset
+
+    def probed(seed=None, options=None):
+        return reset(seed=seed, options=None if options == {"options": 1} else options)
+
+    env.reset = probed
+    return env
 
 
 @pytest.mark.parametrize("site", SITE_PARAMS)
 def test_parallel_api(site):
-    env = v2i2v.make_parallel_env(site, **SHORT)
+    env = tolerate_pettingzoo_probe(v2i2v.make_parallel_env(site, **SHORT))
     try:
         with warnings.catch_warnings():
             # an episode can end (collision, time limit) before every CAV of it was taken over
@@ -52,8 +59,6 @@ def test_gym_api(site):
 
 @pytest.fixture(scope="module")
 def tokushima():
-    if not (NETWORKS_DIR / "tokushima" / "site.yaml").is_file():
-        pytest.skip("networks/tokushima/site.yaml not there yet")
     env = v2i2v.make_parallel_env("tokushima", n_cavs=3, max_episode_s=30.0)
     yield env
     env.close()
@@ -107,7 +112,8 @@ def test_agent_life_cycle(tokushima):
 
 
 def test_time_limit_truncates(tokushima):
-    env = v2i2v.make_parallel_env("tokushima", n_cavs=3, max_episode_s=13.0)
+    tokushima.close()  # libsumo: one simulation per process
+    env = v2i2v.make_parallel_env("tokushima", n_cavs=3, max_episode_s=5.0)
     try:
         env.reset(seed=1)
         last = None
@@ -116,7 +122,7 @@ def test_time_limit_truncates(tokushima):
         _, _, term, trunc, info = last
         assert env.truncated and all(trunc.values()) and not any(term.values())
         assert {i["ended_by"] for i in info.values()} == {"time_limit"}
-        assert env.cosim.sim.time_s == pytest.approx(13.0)
+        assert env.clock_s == pytest.approx(5.0)  # the clock starts at the first decision
     finally:
         env.close()
 
@@ -151,7 +157,6 @@ def test_action_becomes_command(tokushima):
     assert cmd.accel_mps2 == -tokushima.site.config.cav.emergency_decel_mps2 and cmd.lane_change == 0
 
 
-@needs("fukuoka")
 def test_lane_intent_on_a_three_lane_arm():
     env = v2i2v.make_parallel_env("fukuoka")  # no SUMO until reset
     # w_in: lane 0 sidewalk, 1 kerb (left in left-hand traffic), 3 median
@@ -188,8 +193,8 @@ env.close()
 '''
 
 
-@needs("tokushima")
-def test_readme_example_runs(capsys):
+def test_readme_example_runs(tokushima, capsys):
+    tokushima.close()  # libsumo: one simulation per process
     exec(compile(README_EXAMPLE, "README example", "exec"), {})
     out = capsys.readouterr().out
     assert "random: return" in out and "constant speed: return" in out

@@ -20,11 +20,8 @@ from v2i2v.env.observation import (
     paper_ttc,
 )
 from v2i2v.env.paths import SiteGeometry
-from v2i2v.sites.site import NETWORKS_DIR, load_site
+from v2i2v.sites.site import load_site
 from v2i2v.world import Kind
-
-pytestmark = pytest.mark.skipif(not (NETWORKS_DIR / "tokushima" / "site.yaml").is_file(),
-                                reason="networks/tokushima/site.yaml not there yet")
 
 LANE_LEN = 193.75  # w_in_1 [m]
 ROUTE_LEN = 400.0  # w_in_1 + :T_4_0 + e_out_1 [m]

@@ -7,10 +7,9 @@ import subprocess
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from v2i2v.perception import Perception, plot_perception
-from v2i2v.sites.site import NETWORKS_DIR, Building, Route, RSUConfig, Site, SiteConfig, load_site
+from v2i2v.sites.site import Building, Route, RSUConfig, Site, SiteConfig, load_site
 from v2i2v.world import Kind
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -18,12 +17,9 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 def _tiny_crossroads(tmp_path: Path) -> Site:
     """A 4-arm crossroads built with netconvert, two buildings at its corners."""
-    import sumolib
+    from v2i2v.sites.build import netconvert_binary
 
-    try:
-        netconvert = sumolib.checkBinary("netconvert")
-    except Exception:  # noqa: BLE001 (sumolib raises a bare Exception when missing)
-        pytest.skip("netconvert not available")
+    netconvert = str(netconvert_binary())  # the pinned package's: missing is a failure, not a skip
     (tmp_path / "n.nod.xml").write_text(
         '<nodes><node id="c" x="0" y="0" type="priority"/><node id="n" x="0" y="60"/><node id="s" x="0" y="-60"/>'
         '<node id="e" x="60" y="0"/><node id="w" x="-60" y="0"/></nodes>'
@@ -72,8 +68,6 @@ def test_plot_perception_on_a_tiny_crossroads(tmp_path, make_users):
 
 
 def test_plot_perception_on_campus(tmp_path, make_users):
-    if not (NETWORKS_DIR / "campus" / "site.yaml").is_file():
-        pytest.skip("networks/campus is not built yet")
     site = load_site("campus")
     centre = np.asarray(site.config.rsu.position, dtype=float)
     _plot(site, _scene(make_users, centre), tmp_path / "campus_perception.png")

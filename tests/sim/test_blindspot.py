@@ -115,11 +115,11 @@ def test_hdv_ignore_list_holds_exactly_the_hidden_foes():
     compared = nonempty = 0
     try:
         for _ in range(300):
-            users = cosim.users
+            cosim.step()
+            users = cosim.users  # sensed at the end of the step: its ignore lists hold for the next one
             rows = users.index()
             hdvs = [v for v, t in cosim.demand.alive.items() if t != CAV_TYPE and v in rows]
             cavs = [users.ids[i] for i in np.flatnonzero(users.is_cav)]
-            cosim.step()
             if not hdvs:
                 continue
             views = cosim.twin.perception.sense(users, cav_ids=cavs, hdv_ids=hdvs)

@@ -154,8 +154,7 @@ def test_conflict_map_is_cached_per_net(site):
 
 @pytest.mark.parametrize("name", ["hyogo", "fukuoka", "tokushima", "campus"])
 def test_bundled_sites(name):
-    if name not in bundled_sites():
-        pytest.skip(f"site {name} not built yet")
+    assert name in bundled_sites()
     site = load_site(name)
     areas = conflict_areas(site)
     for a in areas:

@@ -147,3 +147,76 @@ def test_build_entry_point_rebuilds_a_site_folder(site_copy):
     assert build_main([str(site_copy)]) == 0
     assert net.is_file()
     assert build_main(["atlantis"]) == 1
+
+
+def test_truncated_net_file(site_copy):
+    net = site_copy / "tokushima.net.xml"
+    net.write_text(net.read_text()[: len(net.read_text()) // 2])
+    with pytest.raises(ConfigError, match="not a readable SUMO net") as err:
+        load_site(site_copy)
+    assert str(net) in str(err.value)
+
+
+@pytest.mark.parametrize("text, message", [
+    ('<?xml version="1.0"?>\n<routes><vType id="x"/></routes>\n', r"not a SUMO net \(root element <routes>"),
+    ("this is not xml", "not an XML file"),
+])
+def test_net_file_that_is_not_a_sumo_net(site_copy, text, message):
+    (site_copy / "tokushima.net.xml").write_text(text)
+    with pytest.raises(ConfigError, match=message):
+        load_site(site_copy)
+
+
+def test_route_with_no_edges(site_copy):
+    edit_yaml(site_copy, lambda d: d["routes"][0].update(edges=[]))
+    with pytest.raises(ConfigError, match=r"routes\[0\] \(\w+\)\.edges: a route needs at least one edge"):
+        load_site(site_copy)
+
+
+@pytest.mark.parametrize("change, key", [
+    (lambda d: d.setdefault("demand", {}).update(cavs=-1), r"demand\.cavs: must be >= 0"),
+    (lambda d: d.setdefault("demand", {}).update(pedestrians_per_hour=-5.0), r"demand\.pedestrians_per_hour: must be >= 0"),
+    (lambda d: d.setdefault("demand", {}).update(careless_pedestrian_share=1.5), r"demand\.careless_pedestrian_share"),
+    (lambda d: d["routes"][1].update(weight=-0.5), r"routes\[1\] \(\w+\)\.weight: must be >= 0"),
+    (lambda d: d["walks"][0].update(weight=-1.0), r"walks\[0\]\.weight: must be >= 0"),
+    (lambda d: d["rsu"].update(service_radius_m=float("nan")), r"rsu\.service_radius_m: must be a finite number"),
+])
+def test_negative_demand_or_weights(site_copy, change, key):
+    path = edit_yaml(site_copy, change)
+    with pytest.raises(ConfigError, match=key) as err:
+        load_site(site_copy)
+    assert str(path) in str(err.value)
+
+
+def test_building_on_a_lane_names_the_building_and_the_lane(site_copy):
+    site = load_site(site_copy)
+    lane = next(lane for e in site.net.getEdges() if e.getFunction() == "" for lane in e.getLanes()
+                if lane.allows("passenger"))
+    (x0, y0), (x1, y1) = lane.getShape()[0][:2], lane.getShape()[1][:2]
+    mx, my = (x0 + x1) / 2, (y0 + y1) / 2
+    square = [[mx - 1, my - 1], [mx + 1, my - 1], [mx + 1, my + 1], [mx - 1, my + 1]]
+    edit_yaml(site_copy, lambda d: d["buildings"].append({"name": "kiosk on the road", "polygon": square}))
+    with pytest.raises(ConfigError, match=rf"buildings\[\d+\] \(kiosk on the road\)\.polygon: covers lane {lane.getID()} "):
+        load_site(site_copy)
+
+
+def test_building_on_a_crosswalk(tmp_path):
+    folder = tmp_path / "campus"
+    shutil.copytree(NETWORKS_DIR / "campus", folder)
+    site = load_site(folder)
+    crossing = next(e for e in site.net.getEdges(withInternal=True) if e.getFunction() == "crossing")
+    shape = crossing.getLanes()[0].getShape()
+    mx, my = [(a + b) / 2 for a, b in zip(shape[0][:2], shape[-1][:2])]
+    square = [[mx - 0.5, my - 0.5], [mx + 0.5, my - 0.5], [mx + 0.5, my + 0.5], [mx - 0.5, my + 0.5]]
+    edit_yaml(folder, lambda d: d["buildings"].append({"name": "booth", "polygon": square}))
+    with pytest.raises(ConfigError, match=rf"\(booth\)\.polygon: covers crosswalk {crossing.getLanes()[0].getID()} "):
+        load_site(folder)
+
+
+def test_bundled_sites_are_found_through_the_package():
+    """The bundled sites come from networks/ of the checkout, or from the package's own copy
+    once installed (tests/test_packaging.py runs that case)."""
+    from v2i2v.sites.site import bundled_sites
+
+    assert {"hyogo", "fukuoka", "tokushima", "campus"} <= set(bundled_sites())
+    assert (NETWORKS_DIR / "tokushima" / "site.yaml").is_file()

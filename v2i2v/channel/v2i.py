@@ -9,8 +9,10 @@ message arrives at the first step at or after its due time.
 
 from __future__ import annotations
 
+import dataclasses
 import heapq
 import itertools
+import math
 from dataclasses import dataclass
 from typing import Any, Generic, Literal, TypeVar
 
@@ -30,9 +32,15 @@ class ChannelConfig:
     loss: Literal["none", "bernoulli", "bursty"] = "none"  # loss model
     loss_prob: float = 0.0  # Bernoulli loss probability, or the long-run loss rate of the bursty model [0..1]
     burst_length: float = 5.0  # mean number of consecutive losses in the bursty model [messages]
-    hold_s: float = 0.3  # a command older than this is stale and the CAV falls back [s]
+    # a command computed from a state older than this is stale and the CAV falls back
+    # (None: :func:`default_hold_s`, which scales with the delay) [s]
+    hold_s: float | None = None
 
     def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):  # NaN passes every comparison below
+            value = getattr(self, f.name)
+            if isinstance(value, float) and not math.isfinite(value):
+                raise ValueError(f"{f.name} must be a finite number, got {value}")
         if self.delay_s < 0:
             raise ValueError(f"delay_s must be >= 0, got {self.delay_s}")
         if self.jitter_s < 0:
@@ -41,12 +49,23 @@ class ChannelConfig:
             raise ValueError(f"loss_prob must be in [0, 1), got {self.loss_prob}")
         if self.burst_length < 1.0:
             raise ValueError(f"burst_length must be >= 1, got {self.burst_length}")
-        if self.hold_s <= 0:
+        if self.hold_s is not None and self.hold_s <= 0:
             raise ValueError(f"hold_s must be positive, got {self.hold_s}")
 
     def validate_for(self, step_length_s: float) -> None:
         """Raise ValueError if the delay is not a whole number of steps."""
         steps_of(self.delay_s, step_length_s, "V2I delay")
+
+
+MIN_HOLD_S = 0.3
+"""The shortest default command hold [s]: a few lost commands in a row do not stop a CAV."""
+
+
+def default_hold_s(command_age_s: float, decision_interval_s: float, step_length_s: float) -> float:
+    """The stale-command hold that never runs out between two commands on a lossless link:
+    a command is first applied ``command_age_s`` after its state and the next one follows a
+    decision interval later; at least :data:`MIN_HOLD_S` [s]."""
+    return max(MIN_HOLD_S, command_age_s + decision_interval_s + step_length_s)
 
 
 @dataclass(frozen=True)

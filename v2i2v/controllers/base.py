@@ -15,7 +15,16 @@ class Command:
     """What the RSU tells one CAV to do for the next step(s)."""
 
     accel_mps2: float  # longitudinal acceleration to apply [m/s^2]
-    lane_change: int = 0  # +1 towards the higher lane index (the median), -1 towards the kerb, 0 keep
+    # the lane it is heading for: +1 the next lane towards the higher index (the median), -1 towards
+    # the kerb, 0 its own. The RSU's commands move the car by ``lateral``; this names the intent
+    # (the lane changes whose completion is logged). The onboard planner carries it out itself.
+    lane_change: int = 0
+    # lateral action in [-1, 1]: the share of the car's lateral speed limit, + towards the higher
+    # lane index (v2i2v.controllers.lateral maps it to a lateral speed) [-]
+    lateral: float = 0.0
+    # time of the state it was computed from (the oldest detection of the view) [s];
+    # None: the co-simulation stamps it with the view the controller decided on
+    state_s: float | None = None
 
 
 @dataclass

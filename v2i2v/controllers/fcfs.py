@@ -30,6 +30,7 @@ from v2i2v.controllers.base import Command, ControlContext, Controller
 from v2i2v.controllers.kinematics import (
     IDMParams, accel_to_arrive, accel_to_stop, arrival_speed, idm_accel, stopping_distance, travel_time,
 )
+from v2i2v.controllers.lateral import centring_action, is_lefthand, lane_offset_m
 from v2i2v.sites.conflicts import ConflictMap, LanePath, conflict_map
 from v2i2v.world import SIGNAL_LEFT, SIGNAL_RIGHT, Kind, RoadUsers, footprints
 
@@ -109,6 +110,7 @@ class FCFSController(Controller):
         self.idm = IDMParams(a_max=cav.accel_mps2, b_comf=cav.decel_mps2, min_gap_m=cav.min_gap_m,
                              time_headway_s=cav.tau_s)
         self.map: ConflictMap = conflict_map(ctx.site)
+        self.lefthand = is_lefthand(ctx.site.net_file)
 
     # -- one decision ------------------------------------------------------------------------
 
@@ -142,8 +144,17 @@ class FCFSController(Controller):
         plans.sort(key=lambda p: (not p.committed, self.arrival[p.vid], p.s_first or 0.0, p.vid))
         for plan in plans:
             self._schedule(plan, held, now)
-            commands[plan.vid] = Command(self._accel(plan), lane_change=plan.lane_change)
+            commands[plan.vid] = Command(self._accel(plan), lane_change=plan.lane_change,
+                                         lateral=self._lateral(plan, view))
         return commands
+
+    def _lateral(self, plan: _Plan, view: RoadUsers) -> float:
+        """The lateral action: all the way towards the target lane of a lane change under way
+        (until SUMO has the car's centre in it), else back to the centre of its own lane."""
+        if plan.lane_change:
+            return float(plan.lane_change)
+        lane = view.lane[plan.row] if view.lane else ""
+        return centring_action(lane_offset_m(self.ctx.site.net, lane, view.xy[plan.row], self.lefthand))
 
     # -- road users the RSU does not drive ------------------------------------------------------
 

@@ -7,24 +7,26 @@ Action per controlled CAV: ``[a_long, a_lat]`` in [-1, 1]^2.
   type. ``"affine"``: one line from -emergency_decel at -1 to +accel at +1, so 0 maps to
   (accel - emergency_decel) / 2 (-3.2 m/s^2 with the default CAV). The piecewise map
   keeps "do nothing" at 0, which a learning policy starts near.
-- ``a_lat`` -> lateral intent: below -1/3 left, above +1/3 right, else keep lane,
-  executed as :attr:`Command.lane_change` only where the target lane exists and
-  admits the CAV (an internal junction lane has no neighbour). SUMO's lane index 0 is
-  the kerb lane, and ``lane_change`` +1 moves towards the median. In a left-hand net
-  (every bundled site: Japan) the kerb is on the left, so *left* = towards the kerb =
-  ``lane_change`` -1 and *right* = towards the median = +1; in a right-hand net the
-  other way round.
+- ``a_lat`` -> lateral motion: the share of the CAV's lateral speed limit, + to the driver's
+  right, - to the left, as :attr:`Command.lateral` (:func:`lateral_of`), which the
+  co-simulation carries out each step as a lateral speed (:mod:`v2i2v.controllers.lateral`,
+  the mapping every RSU controller shares): a sustained action changes lanes, 0 keeps the
+  car where it is across its lane. ``Command.lateral`` and ``Command.lane_change`` count
+  towards the higher lane index (SUMO's lane 0 is the kerb lane). In a left-hand net (every
+  bundled site: Japan) the kerb is on the left, so *right* = towards the median = +; in a
+  right-hand net the other way round. |a_lat| beyond 1/3 towards a lane that exists and
+  admits the CAV also names it as the lane change's target (:func:`lane_change_of`), so the
+  run logs whether it was reached; an internal junction lane has no neighbour.
 """
 
 from __future__ import annotations
 
-import re
-from pathlib import Path
 from typing import Literal, Mapping, Sequence
 
 import numpy as np
 
 from v2i2v.controllers.base import Command, Controller
+from v2i2v.controllers.lateral import is_lefthand  # noqa: F401  (re-exported: the env's users import it here)
 from v2i2v.world import RoadUsers
 
 AccelMapping = Literal["piecewise", "affine"]
@@ -41,6 +43,12 @@ def accel_of(a_long: float, accel_mps2: float, emergency_decel_mps2: float,
     return a * accel_mps2 if a >= 0.0 else a * emergency_decel_mps2
 
 
+def lateral_of(a_lat: float, lefthand: bool) -> float:
+    """:attr:`Command.lateral` (+ towards the higher lane index) of normalised ``a_lat`` (+ right), clipped to [-1, 1]."""
+    a = float(np.clip(a_lat, -1.0, 1.0))
+    return a if lefthand else -a
+
+
 def lateral_intent(a_lat: float) -> int:
     """-1 left, 0 keep, +1 right (driver's view) of normalised ``a_lat``."""
     if a_lat < -LANE_THRESHOLD:
@@ -48,14 +56,6 @@ def lateral_intent(a_lat: float) -> int:
     if a_lat > LANE_THRESHOLD:
         return 1
     return 0
-
-
-def is_lefthand(net_file: Path) -> bool:
-    """Whether a SUMO net was built for left-hand traffic (``<net ... lefthand="true">``)."""
-    with open(net_file, encoding="utf-8") as f:
-        head = f.read(65536)
-    match = re.search(r"<net\s[^>]*>", head)
-    return bool(match and re.search(r'\blefthand="(true|1)"', match.group(0)))
 
 
 def lane_change_of(intent: int, lane_id: str, net, lefthand: bool, vclass: str = "passenger") -> int:

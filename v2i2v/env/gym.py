@@ -8,7 +8,11 @@ changes the shape of what goes in and out.
   (the controlled CAVs, by id) are live agents this step (``A = n_cavs_max``).
 - Action: a (A, 2) Box in [-1, 1]; row i is the action of the CAV in token row i, and
   rows that are not live agents (padding, a CAV leaving on this step) are ignored.
-- Reward: the team reward; ``info["reward_terms"]`` holds its terms by name.
+- Reward: the team reward; ``info["reward_terms"]`` holds its terms by name, and
+  ``info["site"]`` the site's name.
+- An action of another shape, a step before :meth:`reset` or after :meth:`close`
+  is an error (libsumo holds one simulation per process: several envs side by side
+  run in processes, :func:`v2i2v.env.vector.make_vector_env`).
 - ``terminated`` when every CAV of the episode is through or on a collision
   (``end_on_collision``), ``truncated`` at ``max_episode_s``.
 """
@@ -44,15 +48,29 @@ class V2ICentralEnv(gym.Env):
             "agent_mask": spaces.MultiBinary(A),
         })
         self.action_space = spaces.Box(-1.0, 1.0, (A, 2), dtype=np.float32)
+        self._state = "new"  # new -> running -> closed
+
+    def _require_running(self, what: str) -> None:
+        if self._state == "closed":
+            raise RuntimeError(f"{what} after close(): make a new env")
+        if self._state == "new":
+            raise RuntimeError(f"{what} before reset(): call reset() first")
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        if self._state == "closed":
+            raise RuntimeError("reset() after close(): make a new env")
         super().reset(seed=seed)
         self.parallel.reset(seed=int(self.np_random.integers(2**31 - 1)), options=options)
+        self._state = "running"
         return self._obs(), self._info()
 
     def step(self, action: np.ndarray):
+        self._require_running("step()")
         par = self.parallel
-        action = np.asarray(action, dtype=np.float32).reshape(self.max_agents, 2)
+        action = np.asarray(action, dtype=np.float32)
+        if action.shape != self.action_space.shape:  # a reshape would hand rows to the wrong CAVs
+            raise ValueError(f"action must have shape {self.action_space.shape} (n_cavs_max, [a_long, a_lat]), "
+                             f"got {action.shape}")
         o = par.last_observation
         live = set(par.agents)
         actions = {vid: action[r] for r, vid in enumerate(o.ids[: min(o.n_controlled, self.max_agents)])
@@ -65,6 +83,7 @@ class V2ICentralEnv(gym.Env):
 
     def close(self) -> None:
         self.parallel.close()
+        self._state = "closed"
 
     def _obs(self) -> dict[str, np.ndarray]:
         par = self.parallel
@@ -77,4 +96,5 @@ class V2ICentralEnv(gym.Env):
 
     def _info(self) -> dict[str, Any]:
         par = self.parallel
-        return {"reward_terms": dict(par.last_terms), "agents": list(par.agents), "time_s": par.cosim.sim.time_s}
+        return {"reward_terms": dict(par.last_terms), "agents": list(par.agents), "time_s": par.cosim.sim.time_s,
+                "site": par.site.name, "episode_s": par.clock_s, "end_reason": par.end_reason}

@@ -1,9 +1,13 @@
 """The RSU's local digital twin as a PettingZoo ParallelEnv: one agent per CAV under RSU control.
 
-An episode (:meth:`V2IParallelEnv.reset`) restarts SUMO, spawns N CAVs on the site's
-CAV routes among the background HDVs, pedestrians and cyclists of the site's demand
-(N from ``options={"n_cavs": N}``, else the config's ``n_cavs``, else N ~ U{1..N_max}),
-and runs the simulation on until the first CAV enters the RSU's service area.
+An episode (:meth:`V2IParallelEnv.reset`) restarts SUMO from a warm traffic state of the
+site (HDVs, pedestrians and cyclists in steady flow, :mod:`v2i2v.env.warmstart`), places
+the episode's N CAVs just outside the RSU's observe ring so that they reach their conflict
+areas together (:mod:`v2i2v.env.episodes`; N from ``options={"n_cavs": N}``, else the
+config's ``n_cavs``, else N ~ U{1..N_max}), and runs on until the first CAV is taken over:
+the episode clock starts at that first decision. ``reset(options=...)`` is checked against
+:class:`~v2i2v.env.episodes.EpisodeOptions` (``n_cavs``, ``arrival_spread_s``,
+``movements``, ``hdv_density``, ``pedestrian_rate``, ``careless_share``).
 
 - Agents: the episode's CAVs while the RSU controls them. An agent appears in the
   decision its CAV is taken over and leaves, with termination True, when it is
@@ -33,7 +37,10 @@ and runs the simulation on until the first CAV enters the RSU's service area.
   while the observation holds what the RSU perceives (``cosim.view()``).
 - The episode ends when every CAV of the episode is through (handed back or
   arrived), on a collision involving one of them (``end_on_collision``) or at
-  ``max_episode_s`` (truncation).
+  ``max_episode_s`` after the first decision (truncation; ``max_approach_s`` bounds the
+  run from the placement to the first decision). :attr:`end_reason` and, on the final
+  step, every agent's ``info["end_reason"]`` say which: ``all_through``, ``collision``
+  or ``time_limit``; :attr:`clock_s` is the time since the first decision.
 """
 
 from __future__ import annotations
@@ -47,13 +54,15 @@ from pettingzoo import ParallelEnv
 
 from v2i2v.channel.v2i import ChannelConfig
 from v2i2v.controllers.base import Command
-from v2i2v.env.actions import ExternalController, accel_of, is_lefthand, lane_change_of, lateral_intent
+from v2i2v.env.actions import ExternalController, accel_of, is_lefthand, lane_change_of, lateral_intent, lateral_of
+from v2i2v.config import ConfigError
 from v2i2v.env.config import EnvConfig
+from v2i2v.env.episodes import ArrivalPlanner, EpisodeOptions, Placement, movement_routes, parse_options
 from v2i2v.env.observation import N_FEATURES, Observation, distance_to_destination, observe
 from v2i2v.env.paths import SiteGeometry, signal_states
 from v2i2v.env.reward import TERMS, pair_ttcs, reward_terms
+from v2i2v.env.warmstart import PoolSpec, WarmStartPool, warm_up
 from v2i2v.sim.cosim import CoSimulation, RunConfig
-from v2i2v.sim.demand import CAV_TYPE
 from v2i2v.sites.site import Site, load_site
 from v2i2v.twin.local import PerceptionConfig
 
@@ -95,6 +104,11 @@ class V2IParallelEnv(ParallelEnv):
         self.last_terms: dict[str, float] = dict.fromkeys(TERMS, 0.0)
         self.over = True
         self.truncated = False
+        self.end_reason: str | None = None
+        self.arrivals = ArrivalPlanner(self.site, self.geometry)
+        self._pools: dict[PoolSpec, WarmStartPool] = {}
+        self.t_first_decision: float | None = None
+        self.t_placed = 0.0
 
     # -- spaces ------------------------------------------------------------------------------
 
@@ -115,21 +129,43 @@ class V2IParallelEnv(ParallelEnv):
     # -- episode -----------------------------------------------------------------------------
 
     def reset(self, seed: int | None = None, options: dict[str, Any] | None = None):
-        """Start an episode; ``options={"n_cavs": N}`` fixes its CAV count (other keys are ignored)."""
+        """Start an episode from a warm traffic state with the CAVs placed for overlapping arrivals;
+        ``options`` are :class:`~v2i2v.env.episodes.EpisodeOptions` fields (a ConfigError names a
+        bad one). The episode clock starts at the first decision, where this returns."""
         cfg = self.config
+        opts = parse_options(options)
+        routes = movement_routes(self.site, opts.movements)
         if seed is not None or self._rng is None:
             self._rng = np.random.default_rng(seed)
         episode_seed = int(self._rng.integers(2**31 - 1))
-        options = options or {}
-        n_cavs = options["n_cavs"] if options.get("n_cavs") is not None else cfg.n_cavs
+        n_cavs = opts.n_cavs if opts.n_cavs is not None else cfg.n_cavs
         if n_cavs is None:
             n_cavs = int(np.random.default_rng([episode_seed, 7]).integers(1, cfg.n_cavs_max + 1))
         if not 1 <= int(n_cavs) <= cfg.n_cavs_max:
-            raise ValueError(f"n_cavs must be in 1..{cfg.n_cavs_max}, got {n_cavs}")
-        self.cosim.demand_options = {"cavs": int(n_cavs), "hdvs": cfg.hdvs, "vrus": cfg.vrus, "refill_cavs": False}
-        self.cosim.start(seed=episode_seed)
+            raise ConfigError(f"reset options: n_cavs must be in 1..{cfg.n_cavs_max}, got {n_cavs}")
+        self.options = opts
         self.episode_seed = episode_seed
-        self.episode_cavs = sorted(v for v, t in self.cosim.demand.alive.items() if t == CAV_TYPE)
+        rng = np.random.default_rng([episode_seed, 14])  # warm state, movements and placement
+        pool = self._pool(opts)
+        k = int(rng.integers(pool.spec.states))
+        self.cosim.close()  # libsumo: one simulation per process, and making a pool runs one
+        state = pool.state_file(k) if cfg.warm_start else None  # made once, then read from the cache
+        self.cosim.demand_options = {"cavs": 0, "hdvs": pool.spec.hdvs, "vrus": cfg.vrus, "refill_cavs": False,
+                                     "pedestrians_per_hour": opts.pedestrian_rate,
+                                     "careless_share": opts.careless_share}
+        self.cosim.start(seed=episode_seed, state_file=state)
+        sim, demand = self.cosim.sim, self.cosim.demand
+        if state is None:
+            warm_up(sim, demand, cfg.warmup_s)
+        self.warm_state = k if state is not None else None
+        spread = cfg.arrival_spread_s if opts.arrival_spread_s is None else opts.arrival_spread_s
+        placements = self.arrivals.place(self.arrivals.movements(routes, int(n_cavs), rng), spread, rng)
+        self.removed_for_placement = self.arrivals.clear(sim.api, placements)
+        self.placements: dict[str, Placement] = {
+            demand.add_cav(p.route, int(p.lane.rpartition("_")[2]), p.lane_pos_m, p.speed_mps): p
+            for p in placements}
+        self.cosim.users = sim.road_users()
+        self.episode_cavs = sorted(self.placements)
         self.possible_agents = list(self.episode_cavs)
         self.agents = []
         self.through: set[str] = set()  # CAVs of the episode done with the RSU (handed back, arrived, gone)
@@ -137,13 +173,35 @@ class V2IParallelEnv(ParallelEnv):
         self.prev_to_go: dict[str, float] = {}
         self.collided = False
         self.over = self.truncated = False
-        self._events_seen = 0
+        self.end_reason = None
+        self.t_placed = sim.time_s
+        self.t_first_decision = None
+        self._events_seen = len(self.cosim.events)
         self.last_terms = dict.fromkeys(TERMS, 0.0)
         entering = self._run_until_agents()
+        self.t_first_decision = sim.time_s  # the episode clock starts here
         self.agents = sorted(entering)
         obs = self._observe(self.agents)
         self.prev_to_go = self._to_go(self.agents)
         return obs, {a: {} for a in self.agents}
+
+    @property
+    def clock_s(self) -> float:
+        """Time since the episode's first decision [s] (0 before it)."""
+        if self.t_first_decision is None or self.cosim.sim is None:
+            return 0.0
+        return self.cosim.sim.time_s - self.t_first_decision
+
+    def _pool(self, opts: EpisodeOptions) -> WarmStartPool:
+        cfg = self.config
+        base = cfg.hdvs if cfg.hdvs is not None else self.site.config.demand.hdvs
+        density = 1.0 if opts.hdv_density is None else opts.hdv_density
+        spec = PoolSpec(step_length_s=cfg.step_length_s, hdvs=int(round(base * density)), vrus=cfg.vrus,
+                        warmup_s=cfg.warmup_s, states=cfg.warm_states, interval_s=cfg.warm_interval_s,
+                        sumo_options=tuple(cfg.sumo_options))
+        if spec not in self._pools:
+            self._pools[spec] = WarmStartPool(self.site, spec, cfg.cache_dir)
+        return self._pools[spec]
 
     def close(self) -> None:
         self.cosim.close()
@@ -155,8 +213,9 @@ class V2IParallelEnv(ParallelEnv):
         acting = list(self.agents)
         if self.over or not acting:
             return {}, {}, {}, {}, {}
-        view = self.cosim.view()
+        view = self.cosim.view()  # what the agents observed: the commands carry its time
         lanes = dict(zip(view.ids, view.lane)) if view.lane else {}
+        state_s = self.cosim.view_state_s()
         commands, deltas = {}, []
         for vid in acting:
             if vid not in actions or actions[vid] is None:
@@ -165,7 +224,7 @@ class V2IParallelEnv(ParallelEnv):
             if not np.all(np.isfinite(a)):
                 raise ValueError(f"action of {vid} is not finite: {a}")
             a = np.clip(a, -1.0, 1.0)
-            commands[vid] = self.command(a, lanes.get(vid, ""))
+            commands[vid] = self.command(a, lanes.get(vid, ""), state_s)
             if vid in self.prev_action:
                 deltas.append(a - self.prev_action[vid])
             self.prev_action[vid] = a
@@ -214,7 +273,8 @@ class V2IParallelEnv(ParallelEnv):
         if self.over:
             why = "time_limit" if self.truncated else "collision_elsewhere" if self.collided else "episode_end"
             ended.update({v: why for v in returned if v not in ended})
-        infos = {v: {"reward_terms": dict(self.last_terms), **({"ended_by": ended[v]} if v in ended else {})}
+        infos = {v: {"reward_terms": dict(self.last_terms), **({"ended_by": ended[v]} if v in ended else {}),
+                     **({"end_reason": self.end_reason} if self.over else {})}
                  for v in returned}
 
         if not self.over and not stay and not entering:
@@ -229,11 +289,14 @@ class V2IParallelEnv(ParallelEnv):
         self.agents = [] if self.over else sorted(set(stay) | set(entering))
         return obs, rewards, terminations, truncations, infos
 
-    def command(self, action: np.ndarray, lane: str) -> Command:
-        """The command of normalised ``action`` [a_long, a_lat] for a CAV on ``lane``."""
+    def command(self, action: np.ndarray, lane: str, state_s: float | None = None) -> Command:
+        """The command of normalised ``action`` [a_long, a_lat] for a CAV on ``lane``, computed from
+        the state of time ``state_s`` [s] (see :mod:`v2i2v.env.actions`)."""
         cav = self.site.config.cav
         accel = accel_of(float(action[0]), cav.accel_mps2, cav.emergency_decel_mps2, self.config.accel_mapping)
-        return Command(accel, lane_change_of(lateral_intent(float(action[1])), lane, self.site.net, self.lefthand))
+        a_lat = float(action[1])
+        return Command(accel, lane_change_of(lateral_intent(a_lat), lane, self.site.net, self.lefthand),
+                       lateral=lateral_of(a_lat, self.lefthand), state_s=state_s)
 
     # -- internals ---------------------------------------------------------------------------
 
@@ -256,12 +319,22 @@ class V2IParallelEnv(ParallelEnv):
         return {frozenset((e["vehicle_id"], e["other_id"])) for e in new if e["kind"] == "collision"}
 
     def _update_over(self) -> None:
+        """End the episode: every CAV through, a collision (``end_on_collision``) or the time limit
+        (``max_episode_s`` from the first decision; ``max_approach_s`` from the placement before it)."""
+        cfg = self.config
         alive = self.cosim.demand.alive  # the co-simulation's bookkeeping: a vehicle gone is popped
         self.through.update(v for v in self.episode_cavs if v not in alive)
-        if self.through >= set(self.episode_cavs) or (self.collided and self.config.end_on_collision):
-            self.over = True
-        elif self.cosim.sim.time_s >= self.config.max_episode_s - TIME_EPS_S:
+        if self.t_first_decision is None:
+            deadline = self.t_placed + cfg.max_approach_s
+        else:
+            deadline = self.t_first_decision + cfg.max_episode_s
+        if self.collided and cfg.end_on_collision:
+            self.over, self.end_reason = True, "collision"
+        elif self.through >= set(self.episode_cavs):
+            self.over, self.end_reason = True, "all_through"
+        elif self.cosim.sim.time_s >= deadline - TIME_EPS_S:
             self.over = self.truncated = True
+            self.end_reason = "time_limit"
 
     def _run_until_agents(self) -> set[str]:
         """Run decisions without agents until a CAV is taken over or the episode ends."""

@@ -1,4 +1,5 @@
-"""Safety and efficiency metrics: pairwise TTC / gap / DRAC geometry and per-passage tracking (TTC, DRAC, PET, ...)."""
+"""Safety and efficiency metrics: footprint geometry, road users' paths and the path-aware TTC, per-passage
+tracking (conflicts by type, TTC, DRAC, PET, pedestrian yielding) and the comparison with SUMO's SSM device."""
 
 from v2i2v.metrics.geometry import (
     closing_speed,
@@ -15,8 +16,13 @@ from v2i2v.metrics.passage import (
     PassageTracker,
     cumulative_conflict_rate,
 )
+from v2i2v.metrics.paths import Path, RoutePaths
+from v2i2v.metrics.projection import CONFLICT_TYPES
 
 __all__ = [
+    "CONFLICT_TYPES",
+    "Path",
+    "RoutePaths",
     "MetricEvent",
     "MetricsConfig",
     "PassageMetrics",

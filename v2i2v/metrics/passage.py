@@ -11,38 +11,53 @@ ends. The runner drives it::
     tracker.add_fallback(vid)                  # stale V2I command, onboard fallback
     metrics = tracker.finish(vid, t)           # CAV arrived or was removed
 
-Definitions (the per-pair geometry is in :mod:`v2i2v.metrics.geometry`):
+Definitions (paths in :mod:`v2i2v.metrics.paths`, the projection along them in
+:mod:`v2i2v.metrics.projection`, PET in :mod:`v2i2v.metrics.pet`):
 
-- TTC: constant-velocity projection of both footprints (translation only);
-  time until they first overlap; ``inf`` if never within ``ttc_horizon_s``.
-  Only foes whose centre is within ``range_m`` of the CAV are evaluated.
-- Conflict: a (CAV, foe) pair whose TTC falls below ``ttc_conflict_s``, or
-  that collides; counted once per pair per passage.
-- DRAC of a pair: closing_speed^2 / (2 gap) (gap between footprints). A pair
-  counts as *closing* when its centre distance shrinks and, with
-  ``drac_collision_course`` (the default), its TTC is finite: two cars
-  passing each other on parallel lanes close in on each other without being
-  on a collision course, and would otherwise report large decelerations
-  nobody needs. Per step the CAV's DRAC is the max over its closing foes
-  (the most demanding one); the passage's ``drac_mean`` is the mean of that
-  per-step value over the steps that have a closing foe, ``drac_max`` the max.
-- PET: per conflict area, the time between the first road user's footprint
-  leaving it and the second one's entering it, for pairs within
-  ``pet_window_s``; a passage's ``min_pet_s`` is the smallest PET in which
-  its CAV is first or second. Entry and exit are detected in the step
-  snapshots (the first snapshot inside, the first one outside again) and
-  placed inside that step by extrapolating the footprint's motion back to its
-  contact with the area's convex hull (exact for straight motion through a
-  convex area; never off by more than one step). Two users that enter an
-  area from the same lane are a lead/follow pair on one path, not a crossing,
-  and give no PET (the exclusion SUMO's SSM device makes too). A PET is
-  credited to the passages open when the second user enters.
+- TTC: each road user projected at its current speed along its own path (a
+  vehicle along its route's lanes, junction-internal lanes included; a person
+  along its walking path), time until the two footprints first overlap;
+  ``inf`` if never within ``ttc_horizon_s``. Only foes whose centre is within
+  ``range_m`` of the CAV are evaluated. Without a path provider (``paths``),
+  or for a road user whose path is unknown, it goes straight along its
+  heading (the translation-only TTC).
+- Scope: the RSU is responsible for a CAV whose centre is within
+  ``scope_radius_m`` of the RSU (the service radius plus the observe ring by
+  default). ``conflicts``, the per-type counts, ``min_ttc_s`` and the DRAC
+  count steps in scope; ``conflicts_trip`` counts the whole trip.
+- Conflict: an encounter of the CAV and another road user whose TTC falls
+  below ``ttc_conflict_s``, or that collides. An encounter is a pair's stretch
+  of time within ``range_m`` of each other: it is one event (one row in the
+  events), logged at its first step below the threshold, whatever the TTC does
+  after, and in scope if the CAV was in scope then. A CAV–CAV encounter is one
+  event: it counts in both passages' ``conflicts`` (and ``conflicts_trip``),
+  and in the per-type counts of one of them only, its *owner* (the first CAV
+  by id with the event in scope; the event row's ``vehicle_id``), so summing a
+  run's per-type counts counts every event once.
+- Conflict type (:data:`~v2i2v.metrics.projection.CONFLICT_TYPES`): with a
+  pedestrian, with a cyclist, else rear-end, merging or crossing from the two
+  paths (:func:`~v2i2v.metrics.projection.encounter_type`).
+- DRAC of a pair: closing_speed^2 / (2 gap) (gap between footprints, centre
+  closing speed with each velocity along its path), for a pair on a collision
+  course along the paths: closing and with a finite TTC (with
+  ``drac_collision_course``, the default). Per step the CAV's DRAC is the max
+  over such foes; the passage's ``drac_mean`` is the mean of that per-step
+  value over the steps in scope that have one, ``drac_max`` the max.
+- PET: :mod:`v2i2v.metrics.pet`; a passage's ``min_pet_s`` is the smallest
+  PET in which its CAV is first or second, credited when the second enters.
 - Pedestrian stopping distance: the first time in the passage that the CAV
-  comes to a stop (speed drops below ``stop_speed_mps``) with a pedestrian
-  ahead of it (centre between 0 and ``ped_stop_search_m`` in front of the
-  front bumper, within ``ped_stop_lateral_m`` of its centre line), the distance
-  from the front bumper (the footprint's front edge) to the nearest such
-  pedestrian's footprint.
+  comes to a stop (speed below ``stop_speed_mps``) with a pedestrian ahead of
+  it (centre between 0 and ``ped_stop_search_m`` in front of the front bumper,
+  within ``ped_stop_lateral_m`` of its centre line), the distance from the
+  front bumper (the footprint's front edge) to the nearest such pedestrian.
+- Pedestrian yielding: over the steps at which a crosswalk on the CAV's path
+  lies 0 to ``ped_stop_search_m`` ahead of its front bumper (along the path)
+  with a pedestrian on it, or on a walking area within ``ped_yield_approach_m``
+  of it (about to enter), the CAV's lowest speed (``ped_yield_speed_mps``,
+  first step of the lowest) and the distance along its path from the front
+  bumper to that crosswalk's edge then (``ped_yield_distance_m``). It
+  measures a CAV that yields by slowing as well as one that stops; it needs
+  the paths (NaN without them).
 """
 
 from __future__ import annotations
@@ -54,9 +69,10 @@ from typing import Sequence
 import numpy as np
 import shapely
 
-from v2i2v.metrics.geometry import (
-    contact_intervals, drac, pair_closing_speed, pair_gap, pair_ttc_and_gap, pairwise_gap, polygon_axes,
-)
+from v2i2v.metrics.geometry import drac, pair_closing_speed, pair_gap, pairwise_gap
+from v2i2v.metrics.paths import Path, RoutePaths, straight_path
+from v2i2v.metrics.pet import PetTracker
+from v2i2v.metrics.projection import CONFLICT_TYPES, Projection, encounter_type, path_ttc, project
 from v2i2v.sim.simulation import Collision
 from v2i2v.world import Kind, RoadUsers, footprints
 
@@ -71,19 +87,28 @@ class MetricsConfig:
     ttc_conflict_s: float = 1.5  # a pair with TTC below this is a conflict [s]
     range_m: float = 50.0  # foes whose centre is farther from the CAV are not evaluated [m]
     ttc_horizon_s: float = 10.0  # TTCs beyond this count as infinite [s]
+    ttc_sample_s: float = 0.1  # sampling of the horizon for pairs on curved paths [s]
+    ttc_bisections: int = 8  # bisections refining a sampled TTC (to ttc_sample_s / 2**n) [-]
+    scope_radius_m: float | None = None  # conflicts count with the CAV this close to the RSU; None: service radius + observe ring [m]
     stop_speed_mps: float = 0.1  # below this speed a vehicle is stopped [m/s]
-    ped_stop_search_m: float = 30.0  # how far ahead of the front bumper a stop's pedestrian is looked for [m]
+    ped_stop_search_m: float = 30.0  # how far ahead of the front bumper a stop's pedestrian (or crosswalk) is looked for [m]
     ped_stop_lateral_m: float = 3.0  # how far off the CAV's centre line that pedestrian may be [m]
+    ped_yield_approach_m: float = 1.5  # a pedestrian on a walking area this close to a crosswalk is about to enter it [m]
     pet_window_s: float = 10.0  # only an exit and an entry this close in time make a PET [s]
     drac_collision_course: bool = True  # DRAC only for closing pairs with a finite TTC [-]
 
     def __post_init__(self) -> None:
-        for name in ("ttc_conflict_s", "range_m", "ttc_horizon_s", "ped_stop_search_m",
+        for name in ("ttc_conflict_s", "range_m", "ttc_horizon_s", "ttc_sample_s", "ped_stop_search_m",
                      "ped_stop_lateral_m", "pet_window_s"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
-        if self.stop_speed_mps < 0:
-            raise ValueError(f"stop_speed_mps must be >= 0, got {self.stop_speed_mps}")
+        if self.scope_radius_m is not None and not self.scope_radius_m > 0:
+            raise ValueError(f"scope_radius_m must be positive, got {self.scope_radius_m}")
+        if self.ttc_bisections < 0:
+            raise ValueError(f"ttc_bisections must be >= 0, got {self.ttc_bisections}")
+        for name in ("stop_speed_mps", "ped_yield_approach_m"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
 
 
 @dataclass(frozen=True)
@@ -96,13 +121,21 @@ class PassageMetrics:
     travel_time_s: float  # arrive_s - depart_s [s]
     zone_time_s: float  # time with the centre inside the RSU zone [s]
     stop_time_s: float  # time at speed < stop_speed_mps [s]
-    conflicts: int  # distinct foes in conflict with the CAV (TTC < ttc_conflict_s, or collided) [-]
-    collisions: int  # distinct foes the CAV collided with [-]
-    min_ttc_s: float  # smallest TTC against any foe in range [s]; inf if never on a collision course; 0 on collision
+    conflicts: int  # conflict events with the CAV in scope (a CAV-CAV one in both passages) [-]
+    conflicts_trip: int  # conflict events over the whole trip (a CAV-CAV one in both passages) [-]
+    conflicts_rear_end: int  # in-scope rear-end conflict events this passage owns [-]
+    conflicts_merging: int  # in-scope merging conflict events this passage owns [-]
+    conflicts_crossing: int  # in-scope crossing conflict events this passage owns [-]
+    conflicts_pedestrian: int  # in-scope conflict events with a pedestrian [-]
+    conflicts_cyclist: int  # in-scope conflict events with a cyclist [-]
+    collisions: int  # distinct road users the CAV collided with [-]
+    min_ttc_s: float  # smallest TTC in scope [s]; inf if never on a collision course; 0 on collision
     min_pet_s: float  # smallest PET in a conflict area with the CAV in it [s]; NaN if none
-    drac_mean: float  # mean over steps with a closing foe of the step's max DRAC [m/s^2]; NaN if none
-    drac_max: float  # max DRAC [m/s^2]; NaN if never a closing foe
+    drac_mean: float  # mean over steps in scope with a closing foe of the step's max DRAC [m/s^2]; NaN if none
+    drac_max: float  # max DRAC in scope [m/s^2]; NaN if never a closing foe
     ped_stop_distance_m: float  # front bumper to pedestrian at the first stop for one [m]; NaN if none
+    ped_yield_distance_m: float  # front bumper to the crosswalk, along the path, at the lowest yield speed [m]; NaN if none
+    ped_yield_speed_mps: float  # the lowest speed with a pedestrian on or entering a crosswalk ahead [m/s]; NaN if none
     fallbacks: int  # stale-command fallbacks to the onboard stack [-]
     ended_by: str  # how it ended, one of ENDINGS
 
@@ -119,17 +152,19 @@ class PassageMetrics:
 
 @dataclass(frozen=True)
 class MetricEvent:
-    """An abnormal event of a passage, logged the first time it happens for a pair."""
+    """An abnormal event of a passage: a conflict (once per encounter) or a collision (once per pair)."""
 
     time_s: float  # simulation time [s]
     kind: str  # "conflict" or "collision"
-    vehicle_id: str  # the CAV
-    other_id: str  # the foe
+    vehicle_id: str  # the CAV (of a CAV-CAV conflict: its owner, see the module docstring)
+    other_id: str  # the other road user
     x: float  # CAV centre x (last known if SUMO removed it) [m]
     y: float  # CAV centre y [m]
     ttc_s: float  # TTC at the event [s]; 0 for a collision
     gap_m: float  # footprint gap at the event [m]; NaN if a vehicle is gone
     closing_speed_mps: float  # centre closing speed at the event [m/s]; NaN if unknown
+    conflict_type: str | None = None  # one of CONFLICT_TYPES ("" if unknown); None for a collision
+    in_scope: bool = True  # the event counts in ``conflicts`` (a CAV in it was in scope)
 
 
 @dataclass
@@ -138,7 +173,9 @@ class _Passage:
     depart_s: float
     zone_time_s: float = 0.0
     stop_time_s: float = 0.0
-    conflict_foes: set[str] = field(default_factory=set)
+    conflicts: int = 0
+    conflicts_trip: int = 0
+    by_type: dict[str, int] = field(default_factory=lambda: dict.fromkeys(CONFLICT_TYPES, 0))
     collision_foes: set[str] = field(default_factory=set)
     min_ttc_s: float = math.inf
     critical_foe: str | None = None  # the foe of min_ttc_s (the collided one after a collision)
@@ -147,6 +184,8 @@ class _Passage:
     drac_steps: int = 0
     drac_max: float = math.nan
     ped_stop_distance_m: float = math.nan
+    yield_speed: float = math.nan
+    yield_distance: float = math.nan
     fallbacks: int = 0
     stopped: bool = False
     xy: tuple[float, float] = (math.nan, math.nan)
@@ -157,7 +196,10 @@ class PassageTracker:
 
     ``conflict_areas`` are the polygons where paths cross or merge (for PET);
     ``zone_xy`` and ``zone_radius_m`` the RSU service area; ``step_length_s``
-    the time each :meth:`update` stands for.
+    the time each :meth:`update` stands for; ``scope_radius_m`` the distance
+    from ``zone_xy`` within which conflicts count (infinite if left out and
+    ``config.scope_radius_m`` is None); ``paths`` the provider of the road
+    users' paths (straight along the heading without one).
     """
 
     def __init__(
@@ -167,6 +209,8 @@ class PassageTracker:
         zone_xy: np.ndarray | Sequence[float],
         zone_radius_m: float,
         step_length_s: float,
+        scope_radius_m: float | None = None,
+        paths: RoutePaths | None = None,
     ) -> None:
         if not step_length_s > 0:
             raise ValueError(f"step_length_s must be positive, got {step_length_s}")
@@ -174,23 +218,14 @@ class PassageTracker:
         self.zone_xy = np.asarray(zone_xy, dtype=float).reshape(2)
         self.zone_radius_m = float(zone_radius_m)
         self.step_length_s = float(step_length_s)
-        self._areas = np.array(list(conflict_areas), dtype=object)
-        if len(self._areas) and shapely.is_empty(self._areas).any():
-            raise ValueError("conflict_areas holds an empty geometry")
-        shapely.prepare(self._areas)
-        # convex hull vertices and edge normals of each area, to place entries and exits inside their
-        # step, padded to common counts (by repeats) so that all of a step's are placed at once
-        hulls = [shapely.get_coordinates(shapely.convex_hull(g)) for g in self._areas]
-        self._hull_xy = _padded(hulls)  # (areas, k, 2)
-        self._hull_axes = _padded([polygon_axes(h) for h in hulls])  # (areas, k', 2)
+        scope = config.scope_radius_m if config.scope_radius_m is not None else scope_radius_m
+        self.scope_radius_m = math.inf if scope is None else float(scope)
+        self.paths = paths
+        self._pet = PetTracker(conflict_areas, config.pet_window_s, step_length_s)
         self._passages: dict[str, _Passage] = {}
-        # per area: users inside now (id -> lane they entered from) and recent exits (id, time, lane)
-        self._inside: list[dict[str, str]] = [{} for _ in self._areas]
-        self._exits: list[list[tuple[str, float, str]]] = [[] for _ in self._areas]
-        self._bounds = shapely.bounds(self._areas).reshape(-1, 4)  # (areas, 4) for a bounding-box prefilter
-        # the last step's ids and who was inside each area then, to find the areas that changed
-        self._last_ids: tuple[str, ...] = ()
-        self._last_inside = np.zeros((len(self._areas), 0), dtype=bool)
+        self._encounters: set[tuple[str, str]] = set()  # pairs (sorted ids) in a conflict encounter now
+        self._last: RoadUsers | None = None  # the previous snapshot (a collided foe may be gone from this one)
+        self._updates = 0
 
     @property
     def open_ids(self) -> tuple[str, ...]:
@@ -233,13 +268,17 @@ class PassageTracker:
             travel_time_s=float(time_s) - p.depart_s,
             zone_time_s=p.zone_time_s,
             stop_time_s=p.stop_time_s,
-            conflicts=len(p.conflict_foes),
+            conflicts=p.conflicts,
+            conflicts_trip=p.conflicts_trip,
+            **{f"conflicts_{k}": v for k, v in p.by_type.items()},
             collisions=len(p.collision_foes),
             min_ttc_s=p.min_ttc_s,
             min_pet_s=p.min_pet_s,
             drac_mean=p.drac_sum / p.drac_steps if p.drac_steps else math.nan,
             drac_max=p.drac_max,
             ped_stop_distance_m=p.ped_stop_distance_m,
+            ped_yield_distance_m=p.yield_distance,
+            ped_yield_speed_mps=p.yield_speed,
             fallbacks=p.fallbacks,
             ended_by=ended_by,
         )
@@ -251,12 +290,19 @@ class PassageTracker:
         index = users.index()
         ego = [(vid, index[vid]) for vid in self._passages if vid in index]
         fp = footprints(users.xy, users.heading, users.length, users.width)  # (n, 4, 2)
+        for c in collisions:  # first: the encounter a collision ends may be in range no more
+            self._collision(c, users, index, t, events)
         if ego:
             self._update_ego(users, fp, ego, t, events)
-        for c in collisions:
-            self._collision(c, users, index, t, events)
-        if len(self._areas):
-            self._update_pet(users, fp, index, t)
+        elif self._encounters:
+            self._encounters.clear()
+        if len(self._pet):
+            for a, b, pet in self._pet.update(users, fp, index, t):
+                self._record_pet(a, b, pet)
+        self._last = users
+        self._updates += 1
+        if self.paths is not None and self._updates % 200 == 0:
+            self.paths.retain(frozenset(users.ids))
         return events
 
     def _passage(self, vid: str) -> _Passage:
@@ -265,70 +311,121 @@ class PassageTracker:
         except KeyError:
             raise KeyError(f"no open passage for {vid!r}") from None
 
+    # -- one step of the open passages -----------------------------------------------------------
+
+    def _path_of(self, users: RoadUsers, row: int) -> tuple[Path, float]:
+        """Road user ``row``'s path and the arc length of its front on it."""
+        is_person = users.kind[row] == Kind.PEDESTRIAN
+        lane = users.lane[row] if users.lane else ""
+        path = None
+        if self.paths is not None and lane:
+            path = self.paths.path(users.ids[row], bool(is_person), lane, float(users.heading[row]))
+        if path is None:
+            return straight_path(users.xy[row], float(users.heading[row])), float(users.length[row]) / 2.0
+        return path, path.front_s(float(users.lane_pos[row]), float(users.length[row]), bool(is_person))
+
+    def _projection(self, users: RoadUsers, rows: np.ndarray) -> tuple[Projection, list[Path]]:
+        placed = [self._path_of(users, r) for r in rows.tolist()]
+        paths = [p for p, _ in placed]
+        proj = project(paths, np.array([s for _, s in placed]), users.speed[rows], users.length[rows],
+                       users.width[rows], users.xy[rows], users.heading[rows], self.config.ttc_horizon_s)
+        return proj, paths
+
     def _update_ego(self, users: RoadUsers, fp: np.ndarray, ego: list[tuple[str, int]], t: float,
                     events: list[MetricEvent]) -> None:
         cfg = self.config
         rows = np.array([r for _, r in ego])
-        e, n = len(rows), len(users)
-        vel = users.velocity  # (n, 2)
+        e = len(rows)
         xy = users.xy
         dx, dy = xy[None, :, 0] - xy[rows, None, 0], xy[None, :, 1] - xy[rows, None, 1]  # (e, n)
         foe = np.sqrt(dx * dx + dy * dy) <= cfg.range_m
         foe[np.arange(e), rows] = False
-        # only the pairs within range are evaluated; the others keep TTC inf, gap and closing NaN
-        pk, pj = np.nonzero(foe)  # (p,) each
+        pk, pj = np.nonzero(foe)  # (p,) each: the pairs within range
         pi = rows[pk]
+        # every ego and every foe in range placed on its path once; li, lj their rows in the projection
+        involved = np.unique(np.concatenate([rows, pj]))
+        proj, paths = self._projection(users, involved)
+        li, lj = np.searchsorted(involved, pi), np.searchsorted(involved, pj)
+        zx, zy = xy[rows, 0] - self.zone_xy[0], xy[rows, 1] - self.zone_xy[1]
+        dist = np.sqrt(zx * zx + zy * zy)
+        in_zone, in_scope = dist <= self.zone_radius_m, dist <= self.scope_radius_m
         row_ttc = np.full(e, np.inf)
         step_drac = np.full(e, -np.inf)  # most demanding closing foe
-        pair_ttc = np.full(len(pk), np.inf)
+        pair_ttc = path_ttc(proj, li, lj, cfg.ttc_horizon_s, cfg.ttc_sample_s, cfg.ttc_bisections)
+        pair_closing = np.full(len(pk), np.nan)
         if len(pk):
-            pair_ttc = pair_ttc_and_gap(fp[pi], vel[pi], fp[pj], vel[pj], cfg.ttc_horizon_s, with_gap=False)[0]
-            pair_closing = pair_closing_speed(xy[pi], vel[pi], xy[pj], vel[pj])
-            closing_pair = pair_closing > 0
+            _, heading0 = proj.place(np.arange(len(involved)), np.zeros(len(involved)))
+            vel = users.speed[involved, None] * np.stack([np.cos(heading0), np.sin(heading0)], axis=-1)
+            pair_closing = pair_closing_speed(xy[pi], vel[li], xy[pj], vel[lj])
+            closing_pair = (pair_closing > 0) & in_scope[pk]
             if cfg.drac_collision_course:
                 closing_pair &= np.isfinite(pair_ttc)
-            # the gap only for the DRAC of the closing pairs (usually few or none) and conflict events
-            with_gap = closing_pair.nonzero()[0]
-            pair_gap_m = np.full(len(pk), np.nan)
-            if len(with_gap):
-                pair_gap_m[with_gap] = pair_gap(fp[pi[with_gap]], fp[pj[with_gap]])
-                pair_drac = np.where(closing_pair, drac(pair_closing, pair_gap_m), np.nan)
-                np.maximum.at(step_drac, pk, np.where(np.isfinite(pair_drac), pair_drac, -np.inf))
-            np.minimum.at(row_ttc, pk, pair_ttc)
-        zx, zy = xy[rows, 0] - self.zone_xy[0], xy[rows, 1] - self.zone_xy[1]
-        in_zone = np.sqrt(zx * zx + zy * zy) <= self.zone_radius_m
+            q = closing_pair.nonzero()[0]
+            if len(q):
+                pair_drac = drac(pair_closing[q], pair_gap(fp[pi[q]], fp[pj[q]]))
+                np.maximum.at(step_drac, pk[q], np.where(np.isfinite(pair_drac), pair_drac, -np.inf))
+            scoped = in_scope[pk]
+            np.minimum.at(row_ttc, pk[scoped], pair_ttc[scoped])
         stopped = users.speed[rows] < cfg.stop_speed_mps
-        peds = None  # looked up when a CAV first stops
+        peds = (users.kind == Kind.PEDESTRIAN).nonzero()[0]
         dt = self.step_length_s
-        for (vid, row), (x_k, y_k), zone_k, stopped_k, ttc_k, drac_k in zip(
-                ego, xy[rows].tolist(), in_zone.tolist(), stopped.tolist(), row_ttc.tolist(), step_drac.tolist()):
+        ego_paths = dict(zip(involved.tolist(), paths))
+        for k, ((vid, row), (x_k, y_k)) in enumerate(zip(ego, xy[rows].tolist())):
             p = self._passages[vid]
             p.xy = (x_k, y_k)
-            if zone_k:
+            if in_zone[k]:
                 p.zone_time_s += dt
-            if stopped_k:
-                if not p.stopped and math.isnan(p.ped_stop_distance_m):
-                    peds = (users.kind == Kind.PEDESTRIAN).nonzero()[0] if peds is None else peds
-                    if len(peds):
-                        p.ped_stop_distance_m = self._ped_ahead_distance(users, row, peds)
+            if stopped[k]:
+                if not p.stopped and math.isnan(p.ped_stop_distance_m) and len(peds):
+                    p.ped_stop_distance_m = self._ped_ahead_distance(users, row, peds)
                 p.stop_time_s += dt
-            p.stopped = stopped_k
+            p.stopped = bool(stopped[k])
+            if len(peds) and self.paths is not None and ego_paths[row].crosswalks:
+                self._ped_yield(p, users, row, ego_paths[row], float(proj.s_front0[np.searchsorted(involved, row)]), peds)
+            ttc_k, drac_k = float(row_ttc[k]), float(step_drac[k])
             if ttc_k < p.min_ttc_s:  # a new most critical foe (rare: look it up only then)
-                mine = pi == row
+                mine = (pi == row) & in_scope[pk]
                 p.critical_foe = users.ids[int(pj[mine][np.argmin(pair_ttc[mine])])]
             p.min_ttc_s = min(p.min_ttc_s, ttc_k)
             if drac_k > -math.inf:
                 p.drac_sum += drac_k
                 p.drac_steps += 1
                 p.drac_max = drac_k if math.isnan(p.drac_max) else max(p.drac_max, drac_k)
-        for q in (pair_ttc < cfg.ttc_conflict_s).nonzero()[0].tolist():
-            vid = ego[pk[q]][0]
-            p, other = self._passages[vid], users.ids[pj[q]]
-            if other not in p.conflict_foes:
-                p.conflict_foes.add(other)
-                gap_m = pair_gap_m[q] if closing_pair[q] else pair_gap(fp[pi[q]], fp[pj[q]])[0]
-                events.append(MetricEvent(t, "conflict", vid, other, p.xy[0], p.xy[1],
-                                          float(pair_ttc[q]), float(gap_m), float(pair_closing[q])))
+        self._conflicts(users, fp, proj, pi, pj, li, lj, pair_ttc, pair_closing, t, events)
+
+    def _conflicts(self, users: RoadUsers, fp: np.ndarray, proj: Projection, pi: np.ndarray, pj: np.ndarray,
+                   li: np.ndarray, lj: np.ndarray, pair_ttc: np.ndarray, pair_closing: np.ndarray, t: float,
+                   events: list[MetricEvent]) -> None:
+        """Open an encounter (one event) for each pair newly below the TTC threshold; end those out of range."""
+        ids = users.ids
+        if self._encounters:  # an encounter ends when its pair is no longer within range
+            near = {(ids[a], ids[b]) for a, b in zip(pi.tolist(), pj.tolist())}
+            self._encounters = {k for k in self._encounters if k in near or (k[1], k[0]) in near}
+        for q in (pair_ttc < self.config.ttc_conflict_s).nonzero()[0].tolist():
+            a, b = int(pi[q]), int(pj[q])
+            key = tuple(sorted((ids[a], ids[b])))
+            if key in self._encounters:
+                continue
+            self._encounters.add(key)
+            ctype = encounter_type(proj, int(li[q]), int(lj[q]), _foe_kind(users.kind[b]), float(pair_ttc[q]))
+            gap_m = float(pair_gap(fp[[a]], fp[[b]])[0])
+            self._event(ids[a], ids[b], ctype, float(pair_ttc[q]), gap_m, float(pair_closing[q]), t, events)
+
+    def _event(self, vid: str, other: str, ctype: str, ttc: float, gap_m: float, closing: float, t: float,
+               events: list[MetricEvent]) -> None:
+        """Count a conflict event of the pair (vid, other) in the passages open in it, and log it once."""
+        sides = [self._passages[v] for v in sorted((vid, other)) if v in self._passages]
+        scoped = [math.dist(s.xy, self.zone_xy) <= self.scope_radius_m for s in sides]
+        owner = next((s for s, in_scope in zip(sides, scoped) if in_scope), None)
+        for s, in_scope in zip(sides, scoped):
+            s.conflicts_trip += 1
+            s.conflicts += in_scope
+        if owner is not None and ctype in owner.by_type:
+            owner.by_type[ctype] += 1
+        logged = owner if owner is not None else self._passages[vid]
+        foe = other if logged.vid == vid else vid
+        events.append(MetricEvent(t, "conflict", logged.vid, foe, logged.xy[0], logged.xy[1], ttc, gap_m,
+                                  closing, ctype, owner is not None))
 
     def _ped_ahead_distance(self, users: RoadUsers, row: int, peds: np.ndarray) -> float:
         """Front bumper of ``row`` to the nearest pedestrian ahead of it [m]; NaN if none is."""
@@ -346,6 +443,28 @@ class PassageTracker:
         ped_fp = footprints(users.xy[ahead], users.heading[ahead], users.length[ahead], users.width[ahead])
         return float(pairwise_gap(bumper, ped_fp).min())
 
+    def _ped_yield(self, p: _Passage, users: RoadUsers, row: int, path: Path, s_front: float,
+                   peds: np.ndarray) -> None:
+        """Lowest speed (and the distance to the crosswalk then) with a pedestrian on or entering a crosswalk ahead."""
+        cfg = self.config
+        speed = float(users.speed[row])
+        if not speed < p.yield_speed and not math.isnan(p.yield_speed):
+            return  # not lower than the lowest so far: nothing to look up
+        lanes = [users.lane[j] if users.lane else "" for j in peds.tolist()]
+        polys = {c.lane_id: c.polygon for c in self.paths.crosswalks}
+        for lane_id, s_entry in path.crosswalks:
+            ahead = s_entry - s_front
+            if ahead < 0 or ahead > cfg.ped_stop_search_m:
+                continue
+            on = [j for j, lane in zip(peds.tolist(), lanes) if lane == lane_id]
+            near = [j for j, lane in zip(peds.tolist(), lanes) if lane.startswith(":") and "_w" in lane]
+            if not on and near:
+                d = shapely.distance(polys[lane_id], shapely.points(users.xy[near]))
+                on = [j for j, dj in zip(near, d.tolist()) if dj <= cfg.ped_yield_approach_m]
+            if on:
+                p.yield_speed, p.yield_distance = speed, float(ahead)
+                return
+
     def _collision(self, c: Collision, users: RoadUsers, index: dict[str, int], t: float,
                    events: list[MetricEvent]) -> None:
         for vid, other in ((c.collider, c.victim), (c.victim, c.collider)):
@@ -357,80 +476,24 @@ class PassageTracker:
                 p.xy = (float(users.xy[row, 0]), float(users.xy[row, 1]))
             p.min_ttc_s = 0.0
             p.critical_foe = other
-            if other not in p.conflict_foes:
-                p.conflict_foes.add(other)
-                events.append(MetricEvent(t, "conflict", vid, other, p.xy[0], p.xy[1], 0.0, math.nan, math.nan))
+            key = tuple(sorted((vid, other)))
+            if key not in self._encounters and other not in p.collision_foes:  # not yet a conflict
+                self._encounters.add(key)
+                self._event(vid, other, self._collision_type(vid, other), 0.0, math.nan, math.nan, t, events)
             if other not in p.collision_foes:
                 p.collision_foes.add(other)
                 events.append(MetricEvent(t, "collision", vid, other, p.xy[0], p.xy[1], 0.0, math.nan, math.nan))
 
-    def _update_pet(self, users: RoadUsers, fp: np.ndarray, index: dict[str, int], t: float) -> None:
-        window, dt = self.config.pet_window_s, self.step_length_s
-        inside_now = self._inside_areas(fp)  # (areas, n)
-        # Only the areas whose occupants changed since the last step have entries or exits to place.
-        before = np.zeros_like(inside_now)
-        vanished = np.zeros(len(self._areas), dtype=bool)
-        if len(self._last_ids):
-            cols = np.array([index.get(uid, -1) for uid in self._last_ids])
-            kept = cols >= 0
-            before[:, cols[kept]] = self._last_inside[:, kept]
-            vanished = self._last_inside[:, ~kept].any(axis=1)
-        changed = ((inside_now != before).any(axis=1) | vanished).nonzero()[0]
-        self._last_ids, self._last_inside = users.ids, inside_now
-        lanes = users.lane if users.lane else ("",) * len(users)
-        todo = []  # (area, exits, users that left it, users that entered it) with a contact to place
-        for a in changed.tolist():
-            inside = self._inside[a]
-            now = {users.ids[j]: j for j in inside_now[a].nonzero()[0].tolist()}
-            entered = [(uid, j) for uid, j in now.items() if uid not in inside]
-            left = [uid for uid in inside if uid not in now]
-            # exits older than the window are dropped here, when the area next changes: they
-            # could only be paired with an entry, and entries happen only in a changed area
-            exits = self._exits[a] = [e for e in self._exits[a] if t - e[1] <= window]
-            # a user that vanished inside the area never left it: drop it without an exit
-            moved = [(uid, index[uid]) for uid in left if uid in index]
-            for uid in left:
-                if uid not in index:
-                    del inside[uid]
-            if moved or entered:
-                todo.append((a, exits, moved, entered))
-        if not todo:
-            return
-        # every contact of the step placed at once: (row, area) for each exit, then each entry, area by area
-        rows = np.array([j for _, _, moved, entered in todo for _, j in moved + entered])
-        areas = np.array([a for a, _, moved, entered in todo for _ in range(len(moved) + len(entered))])
-        vel = users.velocity[rows]
-        t_in, t_out = contact_intervals(fp[rows], vel, self._hull_xy[areas], self._hull_axes[areas])
-        t_in, t_out = t_in.tolist(), t_out.tolist()
-        k = 0
-        for a, exits, moved, entered in todo:
-            inside = self._inside[a]
-            for uid, _ in moved:
-                exits.append((uid, t + _within_step(t_out[k], dt), inside.pop(uid)))
-                k += 1
-            for uid, j in entered:
-                t_enter = t + _within_step(t_in[k], dt)
-                k += 1
-                lane = inside[uid] = lanes[j]
-                for other, t_exit, other_lane in exits:
-                    if other == uid or (lane and lane == other_lane) or t_enter - t_exit > window:
-                        continue
-                    self._record_pet(uid, other, max(t_enter - t_exit, 0.0))
-
-    def _inside_areas(self, fp: np.ndarray) -> np.ndarray:
-        """(areas, n) bool, footprint j intersects conflict area a (touching counts), as shapely decides.
-
-        Bounding boxes rule out most pairs; shapely's exact predicate decides the rest.
-        """
-        lo, hi = fp.min(axis=1), fp.max(axis=1)  # (n, 2) footprint bounds
-        b = self._bounds  # (areas, 4): xmin, ymin, xmax, ymax
-        near = ((lo[None, :, 0] <= b[:, None, 2]) & (hi[None, :, 0] >= b[:, None, 0])
-                & (lo[None, :, 1] <= b[:, None, 3]) & (hi[None, :, 1] >= b[:, None, 1]))  # (areas, n)
-        inside = np.zeros_like(near)
-        a, j = np.nonzero(near)
-        if len(a):
-            inside[a, j] = shapely.intersects(self._areas[a], shapely.polygons(fp[j]))
-        return inside
+    def _collision_type(self, vid: str, other: str) -> str:
+        """The type of a collision's encounter, from the last snapshot with both in it ("" if none has)."""
+        users = self._last
+        index = users.index() if users is not None else {}
+        if vid not in index or other not in index:
+            return ""
+        rows = np.array(sorted((index[vid], index[other])))
+        proj, _ = self._projection(users, rows)
+        a, b = (0, 1) if rows[0] == index[vid] else (1, 0)
+        return encounter_type(proj, a, b, _foe_kind(users.kind[index[other]]), 0.0)
 
     def _record_pet(self, a: str, b: str, pet_s: float) -> None:
         for vid in (a, b):
@@ -439,18 +502,8 @@ class PassageTracker:
                 p.min_pet_s = pet_s
 
 
-def _within_step(dt_event: float, step_s: float) -> float:
-    """An event time relative to the snapshot, extrapolated back, kept inside the step it happened in."""
-    return min(max(dt_event, -step_s), 0.0) if math.isfinite(dt_event) else 0.0
-
-
-def _padded(arrays: Sequence[np.ndarray]) -> np.ndarray:
-    """(len, k, 2): (k_i, 2) point arrays padded to the longest by repeating their last point."""
-    k = max([1, *(len(a) for a in arrays)])
-    out = np.zeros((len(arrays), k, 2))
-    for i, a in enumerate(arrays):
-        out[i, :len(a)], out[i, len(a):] = a, (a[-1] if len(a) else 0.0)
-    return out
+def _foe_kind(kind: int) -> str:
+    return "pedestrian" if kind == Kind.PEDESTRIAN else "cyclist" if kind == Kind.BICYCLE else "vehicle"
 
 
 def cumulative_conflict_rate(conflicts_per_passage: Sequence[int] | np.ndarray) -> np.ndarray:

@@ -12,7 +12,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import signal
 import tempfile
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,15 +22,17 @@ from typing import Any, Callable
 
 import numpy as np
 
-from v2i2v.channel.v2i import ChannelConfig, V2IChannel
+from v2i2v.channel.v2i import ChannelConfig, V2IChannel, default_hold_s
 from v2i2v.config import to_dict
-from v2i2v.controllers import make_controller
+from v2i2v.controllers import CONTROLLERS, make_controller
 from v2i2v.controllers.autoware import (
     ONBOARD_LANE_CHANGE_MODE, ONBOARD_LATERAL_LIMITS, ONBOARD_SPEED_MODE, AutowareParams, OnboardPlanner,
 )
 from v2i2v.controllers.base import Command, ControlContext, Controller
 from v2i2v.metrics.passage import MetricsConfig, PassageTracker
+from v2i2v.metrics.paths import RoutePaths
 from v2i2v.metrics.summary import summarize
+from v2i2v.sim.actuation import Actuation
 from v2i2v.sim.demand import CAV_TYPE, Demand, write_vtypes
 from v2i2v.sim.simulation import Simulation, SimulationConfig, steps_of, sumo_version
 from v2i2v.sites.conflicts import conflict_areas
@@ -39,11 +43,17 @@ from v2i2v.world import RoadUsers
 
 PASSAGE_COLUMNS = [
     "passage", "vehicle_id", "site", "controller", "seed", "route", "maneuver", "depart_s", "arrive_s",
-    "travel_time_s", "zone_time_s", "stop_time_s", "conflicts", "collisions", "min_ttc_s", "min_pet_s",
-    "drac_mean", "drac_max", "ped_stop_distance_m", "fallbacks", "ended_by",
+    "travel_time_s", "zone_time_s", "stop_time_s", "conflicts", "conflicts_trip", "conflicts_rear_end",
+    "conflicts_merging", "conflicts_crossing", "conflicts_pedestrian", "conflicts_cyclist", "collisions",
+    "min_ttc_s", "min_pet_s", "drac_mean", "drac_max", "ped_stop_distance_m", "ped_yield_distance_m",
+    "ped_yield_speed_mps", "fallbacks", "ended_by",
     "first_seen_onboard_s", "first_seen_rsu_s",
 ]
-EVENT_COLUMNS = ["time_s", "kind", "vehicle_id", "other_id", "x", "y", "detail"]
+EVENT_COLUMNS = ["time_s", "kind", "vehicle_id", "other_id", "x", "y", "conflict_type", "detail"]
+# Columns of passages.parquet / events.parquet that hold text: typed string even when all null,
+# so that every run's files have the same schema (the others are float64 when all null).
+STRING_COLUMNS = {"vehicle_id", "other_id", "kind", "detail", "site", "controller", "route", "maneuver",
+                  "ended_by", "scenario", "conflict_type"}
 
 
 class RunInterrupted(Exception):
@@ -64,8 +74,11 @@ class RunConfig:
     decision_interval_s: float = 0.1  # how often the controller decides [s]
     warmup_s: float = 0.0  # CAVs departing before this time are not logged [s]
     radius_m: float | None = None  # override of the site's service radius [m]
-    downlink: ChannelConfig = field(default_factory=ChannelConfig)  # RSU -> CAV commands (and broadcast detections)
-    uplink: ChannelConfig = field(default_factory=ChannelConfig)  # CAV -> RSU reports
+    # RSU -> CAV commands (and broadcast detections); its delay_s is the paper's combined delay: the
+    # age of the state a command was computed from when it takes effect, with no uplink delay or
+    # perception latency (those add to it)
+    downlink: ChannelConfig = field(default_factory=ChannelConfig)
+    uplink: ChannelConfig = field(default_factory=lambda: ChannelConfig(delay_s=0.0))  # CAV -> RSU reports
     perception: PerceptionConfig = field(default_factory=PerceptionConfig)
     perception_picture: str | None = None  # PNG path: one moment of what the RSU and a CAV see
     metrics: MetricsConfig = field(default_factory=MetricsConfig)
@@ -73,9 +86,16 @@ class RunConfig:
     gui: bool = False  # run sumo-gui
     max_sim_time_s: float | None = None  # stop after this much simulated time [s] (default 300 s per passage)
     fallback_decel_mps2: float | None = None  # braking of a CAV with a stale command (default: its comfortable decel) [m/s^2]
+    gridlock_s: float = 300.0  # stop the run when no passage has finished for this long while CAVs are in the net [s]
 
     def validate(self) -> None:
         """Raise ValueError naming the first bad setting."""
+        for f in dataclasses.fields(self):  # NaN slips through every comparison below
+            value = getattr(self, f.name)
+            if isinstance(value, float) and not math.isfinite(value):
+                raise ValueError(f"{f.name} must be a finite number, got {value}")
+        if self.gridlock_s <= 0:
+            raise ValueError(f"gridlock_s must be positive, got {self.gridlock_s:g} s")
         if self.passages < 1:
             raise ValueError(f"passages must be at least 1, got {self.passages}")
         if self.radius_m is not None and self.radius_m <= 0:
@@ -85,12 +105,48 @@ class RunConfig:
         if self.downlink.delay_s < 0:
             raise ValueError(f"delay must be >= 0, got {self.downlink.delay_s:g} s")
         steps_of(self.downlink.delay_s, self.step_length_s, "V2I delay")
+        steps_of(self.uplink.delay_s, self.step_length_s, "uplink delay")
+        steps_of(self.perception.rsu.latency_s, self.step_length_s, "perception latency")
+        if steps_of(self.perception.interval_s, self.step_length_s, "perception interval") < 1:
+            raise ValueError("perception interval must be at least one step")
         if steps_of(self.decision_interval_s, self.step_length_s, "decision interval") < 1:
             raise ValueError("decision interval must be at least one step")
         from v2i2v.controllers import CONTROLLERS
 
         if self.controller not in CONTROLLERS:
             raise ValueError(f"unknown controller {self.controller!r} (controllers: {', '.join(CONTROLLERS)})")
+        # the seed's range and the extra SUMO options, checked before anything starts
+        SimulationConfig(step_length_s=self.step_length_s, seed=self.seed, extra_options=list(self.sumo_options))
+
+    @property
+    def sensing_delay_s(self) -> float:
+        """From sensing to the RSU's decision: the uplink delay plus the perception latency [s] (0 without perception)."""
+        return self.uplink.delay_s + self.perception.rsu.latency_s if self.perception.enabled else 0.0
+
+    @property
+    def command_age_s(self) -> float:
+        """Configured age of a command's state when it takes effect (jitter and loss aside) [s]."""
+        return self.downlink.delay_s + self.sensing_delay_s
+
+    @property
+    def command_hold_s(self) -> float:
+        """Stale-command hold: the downlink's, or by default one that scales with the delay [s]."""
+        if self.downlink.hold_s is not None:
+            return self.downlink.hold_s
+        return default_hold_s(self.command_age_s, self.decision_interval_s, self.step_length_s)
+
+    def warnings(self) -> list[str]:
+        """One line per setting that works against itself (a hold the delay runs out)."""
+        age, hold, every = self.command_age_s, self.command_hold_s, self.decision_interval_s
+        if self.controller in CONTROLLERS and not make_controller(self.controller).takes_over:
+            return []  # the RSU sends no commands
+        if age >= hold - 1e-9:
+            return [f"command age {age:g} s (delay + uplink + perception latency) reaches the {hold:g} s hold: "
+                    "every command is stale on arrival and every CAV falls back (brakes); raise --hold or leave it unset"]
+        if age + every > hold + 1e-9:
+            return [f"command age {age:g} s plus the {every:g} s decision interval exceeds the {hold:g} s hold: "
+                    "CAVs fall back (brake) between commands; raise --hold or leave it unset"]
+        return []
 
 
 @dataclass
@@ -147,8 +203,10 @@ class CoSimulation:
 
     # -- lifecycle ---------------------------------------------------------------------------
 
-    def start(self, seed: int | None = None, writer: Any = None, target: int | None = None) -> None:
-        """Start SUMO and the run's state; ``seed`` overrides the config's (episodes of an env)."""
+    def start(self, seed: int | None = None, writer: Any = None, target: int | None = None,
+              state_file: Path | None = None) -> None:
+        """Start SUMO and the run's state; ``seed`` overrides the config's (episodes of an env);
+        ``state_file``: a SUMO state (``simulation.saveState``) to start the traffic from."""
         cfg = self.config
         site = self.site
         dt = cfg.step_length_s
@@ -168,16 +226,19 @@ class CoSimulation:
         # PET on crossing and pedestrian areas: a merge area is the whole overlap of two lanes,
         # where PET would be the follower's headway minus the overlap's length, not a conflict.
         pet_areas = [a.polygon for a in conflict_areas(site) if a.kind != "merging"]
-        self.tracker = PassageTracker(cfg.metrics, pet_areas,
-                                      np.asarray(site.config.rsu.position, dtype=float),
-                                      site.config.rsu.service_radius_m, dt)
+        rsu = site.config.rsu
+        self.tracker = PassageTracker(cfg.metrics, pet_areas, np.asarray(rsu.position, dtype=float),
+                                      rsu.service_radius_m, dt, scope_radius_m=rsu.service_radius_m + rsu.observe_ring_m,
+                                      paths=RoutePaths(site.net, self.sim))
         self.passages: list[dict[str, Any]] = []
         self.events: list[dict[str, Any]] = []
         self.logged: set[str] = set()  # CAVs whose passage is being measured
         self.collided: set[str] = set()
-        self.latest: dict[str, Any] = {}  # CAV id -> last delivered command message
-        self.falling_back: set[str] = set()
-        self._lane_change_done: dict[str, Any] = {}  # CAV id -> command whose lane change was issued
+        self.actuation = Actuation(self.sim, site.net, dt, cfg.command_hold_s, self.fallback_decel)
+        self.latest = self.actuation.latest  # CAV id -> newest delivered command message
+        # decisions wait for the reports and detections of a perception tick to be in (uplink, perception latency)
+        self.decide_offset = steps_of(cfg.sensing_delay_s, dt, "uplink delay plus perception latency")
+        self._sensed: RoadUsers | None = None  # the snapshot the twin last sensed
         self.aborted = 0
         self.steps = 0
         self._picture_pending = cfg.perception_picture is not None and self.twin is not None
@@ -189,7 +250,13 @@ class CoSimulation:
                              pedestrians=cfg.scenario_pedestrian, **self.demand_options)
         self.controller.reset(ControlContext(site=site, step_length_s=dt, cav_routes={},
                                              **_signal_context(api)))
-        self.demand.install()
+        self.demand.install(fill=state_file is None)
+        # -- warm start (v2i2v.env.warmstart): the saved traffic replaces the empty network, and
+        # the demand's bookkeeping is rebuilt from it
+        if state_file is not None:
+            api.simulation.loadState(str(state_file))
+            self.demand.adopt()
+        # -- end warm start
         self._start_onboard()
         self.users = self.sim.road_users()
 
@@ -245,19 +312,19 @@ class CoSimulation:
         sim, api, dt = self.sim, self.sim.api, cfg.step_length_s
         users = self.users
         now = users.time_s
-        if self.twin is not None:
-            self.twin.tick(users, api, [v for v, t in self.demand.alive.items() if t != CAV_TYPE])
-            if self._picture_pending and self.steps % 10 == 0:
-                self._perception_picture(users)
+        self._sense(users)
         self._log(self.zone.update(users, api))
         if self.controller.takes_over:
-            if self.steps % self.decide_every == 0 and self.zone.controlled:
+            tick = self.steps - self.decide_offset
+            if tick >= 0 and tick % self.decide_every == 0 and self.zone.controlled:
                 controlled = sorted(self.zone.controlled)
                 self.controller.ctx.cav_routes = {v: self.demand.route_of[v] for v in controlled}
+                state_s = self.view_state_s()
                 for vid, cmd in self.controller.act(self.view(), controlled).items():
-                    self.downlink.send(now, "rsu", vid, cmd)
-            for msg in self.downlink.deliver(now):
-                self.latest[msg.receiver] = msg
+                    # the message carries the time of the state the command was computed from
+                    stamped = cmd if cmd.state_s is not None else dataclasses.replace(cmd, state_s=state_s)
+                    self.downlink.send(now, "rsu", vid, stamped)
+            self.actuation.receive(self.downlink.deliver(now))
             self._actuate(users, now)
         if self.onboard is not None:
             self._drive_onboard(users, now)
@@ -271,14 +338,13 @@ class CoSimulation:
                 self.tracker.start(vid, float(api.vehicle.getDeparture(vid)))
                 self.logged.add(vid)
         self.users = users = sim.road_users()
+        self._sense(users)  # the view is fresh when the next decision (or an env's observation) reads it
         self._log(self.tracker.update(users, collisions))
         present = set(users.ids) | set(api.simulation.getPendingVehicles())
         gone = [v for v in self.demand.alive if v not in present and not self.demand.waiting(v, sim.time_s)]
         done = []
         for vid in gone:
-            self.latest.pop(vid, None)
-            self._lane_change_done.pop(vid, None)
-            self.falling_back.discard(vid)
+            self.actuation.forget(vid)
             if vid in self.logged:
                 row = self._finish(vid)
                 if row is not None:
@@ -290,29 +356,26 @@ class CoSimulation:
                 self.aborted += 1
         return done
 
+    def _sense(self, users: RoadUsers) -> None:
+        """The twin's perception of snapshot ``users``, once per snapshot (also the first after a start)."""
+        if self.twin is None or self._sensed is users:
+            return
+        self._sensed = users
+        self.twin.tick(users, self.sim.api, [v for v, t in self.demand.alive.items() if t != CAV_TYPE])
+        if self._picture_pending and self.steps % 10 == 0:
+            self._perception_picture(users)
+
+    def view_state_s(self) -> float:
+        """Time of the oldest detection in :meth:`view` [s]: the state a decision on it is computed from."""
+        return self.twin.fused_state_s if self.twin is not None else self.users.time_s
+
     def _actuate(self, users: RoadUsers, now: float) -> None:
-        """Apply each controlled CAV's latest command, or brake if it is stale."""
-        api, dt, hold = self.sim.api, self.config.step_length_s, self.config.downlink.hold_s
-        rows = None
-        for vid in sorted(self.zone.controlled):
-            msg = self.latest.get(vid)
-            age = now - (msg.sent_s if msg is not None else self.zone.controlled[vid])
-            if msg is None and age <= hold + 1e-9:
-                continue  # first command still on its way: the CAV keeps its own driving
-            if age > hold + 1e-9:
-                if vid not in self.falling_back:
-                    self.falling_back.add(vid)
-                    self.tracker.add_fallback(vid)
-                    rows = rows or users.index()
-                    self._log([_Fallback(now, "fallback", vid, None, *map(float, users.xy[rows[vid]]), age)])
-                api.vehicle.setAcceleration(vid, -self.fallback_decel, dt)
-                continue
-            self.falling_back.discard(vid)
-            api.vehicle.setAcceleration(vid, msg.payload.accel_mps2, dt)
-            if msg.payload.lane_change and self._lane_change_done.get(vid) is not msg:
-                # once per command: a held command must not move the car a second lane
-                self._lane_change_done[vid] = msg
-                api.vehicle.changeLaneRelative(vid, int(msg.payload.lane_change), dt)
+        """Apply each controlled CAV's latest command, or brake if it is stale (:mod:`v2i2v.sim.actuation`)."""
+        events = self.actuation.apply(users, self.zone.controlled, now)
+        for e in events:
+            if e.kind == "fallback":
+                self.tracker.add_fallback(e.vehicle_id)
+        self._log(events)
 
     def _finish(self, vid: str) -> dict[str, Any] | None:
         self.logged.discard(vid)
@@ -357,7 +420,7 @@ class CoSimulation:
         the next; one the RSU has just taken over stays with the planner until the RSU's
         first command arrives.
         """
-        api, dt, hold = self.sim.api, self.config.step_length_s, self.config.downlink.hold_s
+        api, dt, hold = self.sim.api, self.config.step_length_s, self.config.command_hold_s
         rsu: set[str] = set()
         if self.controller.takes_over:  # the RSU actuates a CAV once its first command is in, or it falls back
             rsu = {v for v, since in self.zone.controlled.items() if v in self.latest or now - since > hold + 1e-9}
@@ -430,20 +493,38 @@ class CoSimulation:
     # -- a whole run -------------------------------------------------------------------------
 
     def run(self, writer: Any = None, on_passage: Callable[[int], None] | None = None) -> RunResult:
-        """Run until ``passages`` CAV passages are done; Ctrl-C ends it early, keeping what is done."""
+        """Run until ``passages`` CAV passages are done, keeping every finished passage if it ends early.
+
+        ``summary["ended_by"]`` says how it ended: ``passages`` (the count is reached),
+        ``max_sim_time``, ``gridlock`` (no passage finished for ``gridlock_s`` while CAVs
+        were in the network; ``summary["gridlock"]`` says where they stand) or
+        ``interrupted`` (Ctrl-C or SIGTERM; ``summary["interrupted_by"]`` names the signal).
+        """
         cfg = self.config
         max_time = cfg.max_sim_time_s if cfg.max_sim_time_s is not None else 300.0 * cfg.passages
-        interrupted = False
+        interrupted_by: str | None = None
+        gridlock: dict[str, Any] | None = None
         started = time.perf_counter()
         sim_time = float("nan")
+        previous = _sigterm_as_interrupt()
         try:
             self.start(writer=writer, target=cfg.passages)
+            progress_s = self.sim.time_s  # last time a passage finished, or no CAV was in the net
             while len(self.passages) < cfg.passages and self.sim.time_s < max_time:
-                if self.step() and on_passage is not None:
+                finished = self.step()
+                if finished and on_passage is not None:
                     on_passage(len(self.passages))
-        except KeyboardInterrupt:
-            interrupted = True
+                now = self.sim.time_s
+                if finished or not self.users.is_cav.any() or now < cfg.warmup_s:
+                    progress_s = now
+                elif now - progress_s > cfg.gridlock_s:
+                    gridlock = _where_cavs_stand(self, since_s=progress_s)
+                    break
+        except KeyboardInterrupt as stop:
+            interrupted_by = "SIGTERM" if isinstance(stop, _Terminated) else "SIGINT"
         finally:
+            if previous is not None:
+                signal.signal(signal.SIGTERM, previous)
             if self.sim is not None and self.sim.running:
                 sim_time = self.sim.time_s
                 if self._picture_pending:
@@ -453,6 +534,7 @@ class CoSimulation:
         import pandas as pd
 
         passages = self.passages
+        interrupted = interrupted_by is not None
         summary = summarize(pd.DataFrame(passages, columns=PASSAGE_COLUMNS))
         summary.update({
             "site": self.site.name, "controller": cfg.controller, "scenario": cfg.scenario, "seed": self.seed,
@@ -461,20 +543,53 @@ class CoSimulation:
             "downlink": self.downlink.stats(), "sumo_version": sumo_version(),
             "git_commit": self.resolved()["git_commit"],
         })
-        if len(passages) < cfg.passages and not interrupted:
-            summary["stopped_by"] = f"max_sim_time_s ({max_time:g} s)"
+        # latency as configured and as measured at the CAVs, and the RSU's lane changes
+        summary.update({"command_age_configured_s": cfg.command_age_s, "command_hold_s": cfg.command_hold_s,
+                        **self.actuation.stats(), "warnings": cfg.warnings()})
+        if interrupted:
+            summary.update(ended_by="interrupted", interrupted_by=interrupted_by)
+        elif gridlock is not None:
+            summary.update(ended_by="gridlock", gridlock=gridlock)
+        elif len(passages) < cfg.passages:
+            summary.update(ended_by="max_sim_time", stopped_by=f"max_sim_time_s ({max_time:g} s)")
+        else:
+            summary["ended_by"] = "passages"
         return RunResult(summary=summary, passages=passages, events=self.events, interrupted=interrupted)
 
 
-@dataclass(frozen=True)
-class _Fallback:
-    time_s: float
-    kind: str
-    vehicle_id: str
-    other_id: str | None
-    x: float
-    y: float
-    command_age_s: float
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where Ctrl-C's KeyboardInterrupt would be, so both end a run the same way."""
+
+
+def _raise_terminated(signum: int, frame: Any) -> None:
+    raise _Terminated()
+
+
+def _sigterm_as_interrupt() -> Any:
+    """Handle SIGTERM like Ctrl-C during a run; returns the handler to restore (None off the main thread)."""
+    if threading.current_thread() is not threading.main_thread():
+        return None  # signal handlers can only be set from the main thread
+    return signal.signal(signal.SIGTERM, _raise_terminated)
+
+
+def _where_cavs_stand(cosim: CoSimulation, since_s: float) -> dict[str, Any]:
+    """Where a gridlocked run's CAVs stand: CAVs per edge and the oldest unfinished passage."""
+    users, api = cosim.users, cosim.sim.api
+    cavs = [users.ids[i] for i in np.flatnonzero(users.is_cav)]
+    rows = users.index()
+    edges: dict[str, int] = {}
+    for vid in cavs:
+        edge = api.vehicle.getRoadID(vid)
+        edges[edge] = edges.get(edge, 0) + 1
+    logged = [v for v in cavs if v in cosim.logged] or cavs
+    oldest = min(logged, key=lambda v: (api.vehicle.getDeparture(v), v))
+    return {
+        "since_s": since_s, "time_s": users.time_s, "cavs": len(cavs),
+        "cavs_by_edge": dict(sorted(edges.items(), key=lambda kv: (-kv[1], kv[0]))),
+        "oldest_passage": {"vehicle_id": oldest, "depart_s": float(api.vehicle.getDeparture(oldest)),
+                           "lane": users.lane[rows[oldest]], "lane_pos_m": float(users.lane_pos[rows[oldest]]),
+                           "speed_mps": float(users.speed[rows[oldest]])},
+    }
 
 
 def _signal_context(api: Any) -> dict[str, Any]:

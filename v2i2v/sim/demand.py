@@ -88,6 +88,8 @@ class Demand:
     vrus: bool = True  # generate random pedestrians and cyclists
     pedestrians: bool = True  # include a scripted scenario's pedestrians
     refill_cavs: bool = True  # replace arriving CAVs (False: an episode's fixed set of CAVs)
+    pedestrians_per_hour: float | None = None  # override of the site's pedestrian rate [ped/h]
+    careless_share: float | None = None  # override of the site's share of careless pedestrians [-]
     alive: dict[str, str] = field(default_factory=dict)  # vehicle id -> type id, not yet gone
     route_of: dict[str, Route] = field(default_factory=dict)  # vehicle id -> route
     scheduled: dict[str, float] = field(default_factory=dict)  # scripted vehicle id -> departure time [s]
@@ -114,8 +116,9 @@ class Demand:
     def scenario_config(self) -> Scenario | None:
         return self.site.config.scenarios[self.scenario] if self.scenario else None
 
-    def install(self) -> None:
-        """Add the site's routes and walking routes to the running simulation."""
+    def install(self, fill: bool = True) -> None:
+        """Add the site's routes and walking routes to the running simulation, and (``fill``)
+        its first vehicles; without ``fill`` a loaded state (:meth:`adopt`) brings them."""
         api = self.sim.api
         for r in self.site.config.routes:
             api.route.add(r.id, r.edges)
@@ -126,21 +129,51 @@ class Demand:
             if not edges:
                 raise ValueError(f"site {self.site.name!r}: no walking route from {w.from_edge} to {w.to_edge}")
             self._walks.append((edges, w.weight))
+        if not fill:
+            return
         if self.scenario is None:
             self._refill(self.sim.time_s)
         else:
             self._start_repetition(self.sim.time_s)
+
+    def adopt(self) -> None:
+        """Rebuild the bookkeeping from the simulation's own state, after ``loadState``: every
+        vehicle in it (running or pending) with its type and route, and a counter past every id
+        in use, so that new road users never take a loaded one's id."""
+        if self.scenario is not None:
+            raise ValueError("a saved state cannot start a scripted scenario")
+        api = self.sim.api
+        by_id = {r.id: r for r in self.site.config.routes}
+        by_edges = {tuple(r.edges): r for r in self.site.config.routes}
+        self.alive, self.route_of, self.scheduled = {}, {}, {}
+        vehicles = list(api.vehicle.getIDList()) + list(api.simulation.getPendingVehicles())
+        for vid in vehicles:
+            route = by_id.get(api.vehicle.getRouteID(vid)) or by_edges.get(tuple(api.vehicle.getRoute(vid)))
+            if route is None:
+                raise ValueError(f"loaded vehicle {vid!r} follows a route the site does not have")
+            self.alive[vid] = api.vehicle.getTypeID(vid)
+            self.route_of[vid] = route
+        numbers = [int(n) for i in (*vehicles, *api.person.getIDList())
+                   if (n := i.rpartition(".")[2]).isdigit()]
+        self._count = max(numbers, default=0)
+        self._filled = True
+
+    def add_cav(self, route: Route, lane_index: int, lane_pos_m: float, speed_mps: float) -> str:
+        """Add a CAV on ``route`` now, its front at ``lane_pos_m`` on lane ``lane_index`` of the
+        route's first edge, at ``speed_mps``; returns its id."""
+        return self._add_vehicle(CAV_TYPE, CAV_TYPE, route, depart_lane=str(lane_index),
+                                 depart_pos=f"{lane_pos_m:.2f}", depart_speed=f"{speed_mps:.3f}")
 
     def _pick(self, routes: list[Route]) -> Route:
         w = np.array([r.weight for r in routes], dtype=float)
         return routes[int(self.rng.choice(len(routes), p=w / w.sum()))]
 
     def _add_vehicle(self, prefix: str, type_id: str, route: Route, depart: str = "now",
-                     depart_speed: str = "max") -> str:
+                     depart_speed: str = "max", depart_lane: str = "best", depart_pos: str = "base") -> str:
         self._count += 1
         vid = f"{prefix}.{self._count}"
-        self.sim.api.vehicle.add(vid, route.id, typeID=type_id, depart=depart, departLane="best",
-                                 departSpeed=depart_speed)
+        self.sim.api.vehicle.add(vid, route.id, typeID=type_id, depart=depart, departLane=depart_lane,
+                                 departPos=depart_pos, departSpeed=depart_speed)
         self.alive[vid] = type_id
         self.route_of[vid] = route
         return vid
@@ -176,11 +209,13 @@ class Demand:
     def _spawn_vrus(self, now_s: float) -> None:
         d = self.site.config.demand
         dt = self.sim.step_length_s
-        if self._walks and self.rng.random() < d.pedestrians_per_hour * dt / 3600.0:
+        rate = d.pedestrians_per_hour if self.pedestrians_per_hour is None else self.pedestrians_per_hour
+        share = d.careless_pedestrian_share if self.careless_share is None else self.careless_share
+        if self._walks and self.rng.random() < rate * dt / 3600.0:
             w = np.array([wt for _, wt in self._walks])
             edges, _ = self._walks[int(self.rng.choice(len(self._walks), p=w / w.sum()))]
             self._count += 1
-            careless = bool(self.rng.random() < d.careless_pedestrian_share)
+            careless = bool(self.rng.random() < share)
             self._add_person(f"ped.{self._count}", edges, -3, careless)
         if self._routes["bike"] and self.rng.random() < d.cyclists_per_hour * dt / 3600.0:
             self._add_vehicle(BIKE_TYPE, BIKE_TYPE, self._pick(self._routes["bike"]))

@@ -9,8 +9,16 @@ libsumo runs one simulation per process: parallel work uses processes.
 
 from __future__ import annotations
 
+import functools
+import gc
+import math
 import os
+import re
 import shlex
+import subprocess
+import sys
+import tempfile
+import weakref
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Sequence
@@ -20,6 +28,22 @@ import numpy as np
 from v2i2v.world import Kind, RoadUsers, front_to_centre, sumo_angle_to_heading
 
 STEP_TOLERANCE_S = 1e-9
+MAX_SEED = 2**31 - 1  # SUMO's --seed is a 32-bit signed integer (and numpy's seeds are >= 0)
+SEVERAL_SIMULATIONS = ("run each simulation in a process of its own "
+                       "(v2i2v.env.vector.make_vector_env for envs, v2i2v evaluate --workers for runs)")
+
+# Options the testbed sets on every SUMO command line (short aliases included), with the
+# v2i2v setting to use instead where there is one. SUMO rejects an option given twice.
+TESTBED_OPTIONS = {
+    "net-file": "--site", "n": "--site", "step-length": "--step-length", "seed": "--seed",
+    "additional-files": None, "a": None, "no-step-log": None, "no-warnings": None, "W": None,
+    "duration-log.disable": None, "time-to-teleport": None, "collision.check-junctions": None,
+    "collision.mingap-factor": None, "collision.action": None, "intermodal-collision.action": None,
+    "pedestrian.model": None, "lateral-resolution": None, "default.carfollowmodel": None,
+    "start": "--gui", "S": "--gui", "quit-on-end": "--gui", "Q": "--gui",
+}
+
+_live: "weakref.ref[Simulation] | None" = None  # the Simulation holding this process's libsumo
 
 
 def sumo_home() -> Path:
@@ -56,6 +80,44 @@ def steps_of(duration_s: float, step_length_s: float, what: str) -> int:
     return int(n)
 
 
+@functools.lru_cache(maxsize=1)
+def sumo_option_names() -> frozenset[str]:
+    """Every option name SUMO knows (long names and one-letter aliases), from ``sumo --help``."""
+    text = subprocess.run([str(sumo_binary("sumo")), "--help"], capture_output=True, text=True, timeout=30).stdout
+    names = set()
+    for m in re.finditer(r"^\s+(?:-(\w), )?--([\w.\-]+)", text, re.MULTILINE):
+        names.update(n for n in m.groups() if n)
+    return frozenset(names)
+
+
+def check_sumo_options(options: Sequence[str]) -> None:
+    """Raise ValueError for an extra SUMO option SUMO does not know or the testbed already sets."""
+    for opt in options:
+        try:
+            tokens = shlex.split(opt)
+        except ValueError as exc:
+            raise ValueError(f"--sumo-option {opt!r}: {exc}") from None
+        for token in tokens:
+            if not token.startswith("-") or _is_number(token):
+                continue  # a value
+            name = token.lstrip("-").split("=", 1)[0]
+            dashed = f"-{name}" if len(name) == 1 else f"--{name}"
+            if name in TESTBED_OPTIONS:
+                instead = TESTBED_OPTIONS[name]
+                hint = f"use v2i2v's {instead}" if instead else "it cannot be given again"
+                raise ValueError(f"--sumo-option {opt!r}: {dashed} is set by the testbed ({hint})")
+            if name not in sumo_option_names():
+                raise ValueError(f"--sumo-option {opt!r}: SUMO has no option {dashed} (see sumo --help)")
+
+
+def _is_number(token: str) -> bool:
+    try:
+        float(token)
+    except ValueError:
+        return False
+    return True
+
+
 @dataclass(frozen=True)
 class Collision:
     """A collision SUMO reported in one step."""
@@ -80,8 +142,11 @@ class SimulationConfig:
     intermodal_collision_action: str = "remove"  # SUMO's action for vehicle-person collisions
 
     def __post_init__(self) -> None:
-        if not self.step_length_s > 0:
+        if not (self.step_length_s > 0 and math.isfinite(self.step_length_s)):
             raise ValueError(f"step_length_s must be positive, got {self.step_length_s}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed <= MAX_SEED:
+            raise ValueError(f"seed must be an integer in 0..{MAX_SEED} (SUMO's seed is 32-bit), got {self.seed}")
+        check_sumo_options(self.extra_options)
 
 
 class Simulation:
@@ -130,9 +195,22 @@ class Simulation:
         return cmd
 
     def start(self, net_file: Path, additional: Sequence[Path] = (), cav_types: Sequence[str] = ("cav",)) -> None:
-        """Start SUMO on ``net_file`` with the ``additional`` files loaded."""
+        """Start SUMO on ``net_file`` with the ``additional`` files loaded.
+
+        Raises RuntimeError if another :class:`Simulation` of this process is running:
+        libsumo holds one simulation per process, and a second start would silently
+        take the first one's over.
+        """
+        global _live
         if self.running:
             raise RuntimeError("simulation already running; close it first")
+        other = _live() if _live is not None else None
+        if other is not None and other is not self and other.running:
+            gc.collect()  # an owner dropped without close() (in a reference cycle) does not count
+            other = _live() if _live is not None else None
+            if other is not None and other is not self and other.running:
+                raise RuntimeError("another simulation is running in this process (libsumo holds one per "
+                                   f"process): close it first, or {SEVERAL_SIMULATIONS}")
         if self.config.gui and not os.environ.get("DISPLAY"):
             raise RuntimeError("--gui needs a display (DISPLAY is not set)")
         # XML validation in SUMO looks for the schemas under SUMO_HOME: point it at the wheel.
@@ -141,17 +219,28 @@ class Simulation:
             import traci as api  # sumo-gui runs over TraCI
         else:
             import libsumo as api
-        api.start(self.command(Path(net_file), additional))
+        with _captured_stderr() as errors:
+            try:
+                api.start(self.command(Path(net_file), additional))
+            except Exception as exc:  # libsumo's TraCIException says only "Could not parse ..."
+                said = " ".join(line.strip() for line in errors.read().splitlines() if line.strip())
+                raise RuntimeError(f"SUMO did not start: {said or exc}") from None
+            if said := errors.read():
+                sys.stderr.write(said)  # what SUMO said while starting fine
         self.api = api
         self._cav_types = set(cav_types)
+        _live = weakref.ref(self)
 
     def close(self) -> None:
         """Close SUMO; safe to call twice."""
+        global _live
         if self.api is not None:
             try:
                 self.api.close()
             finally:
                 self.api = None
+                if _live is not None and _live() is self:
+                    _live = None
 
     def __enter__(self) -> "Simulation":
         return self
@@ -215,6 +304,27 @@ class Simulation:
             heading=heading, speed=speed, accel=accel, length=length, width=width,
             lane=tuple(lanes), lane_pos=lane_pos, signals=signals,
         )
+
+
+class _captured_stderr:
+    """Collect what SUMO writes to the process's stderr (file descriptor 2) while starting,
+    so its reason for refusing to start can go into the error message."""
+
+    def __enter__(self):
+        self._file = tempfile.TemporaryFile(mode="w+")
+        self._saved = os.dup(2)
+        os.dup2(self._file.fileno(), 2)
+        return self
+
+    def read(self) -> str:
+        os.dup2(self._saved, 2)
+        self._file.seek(0)
+        return self._file.read()
+
+    def __exit__(self, *exc: object) -> None:
+        os.dup2(self._saved, 2)
+        os.close(self._saved)
+        self._file.close()
 
 
 def _vclass_kind(vclass: str) -> Kind:

@@ -7,6 +7,9 @@ Coordinates are metres in the net's own (x, y) frame.
 
 from __future__ import annotations
 
+import dataclasses
+import math
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -14,7 +17,15 @@ from typing import Literal
 
 from v2i2v.config import ConfigError, from_dict, load_yaml
 
-NETWORKS_DIR = Path(__file__).resolve().parents[2] / "networks"
+def _networks_dir() -> Path:
+    # an installed package carries the sites inside it (v2i2v/networks, see setup.py);
+    # a source checkout has them at its top, networks/
+    package = Path(__file__).resolve().parents[1]
+    installed = package / "networks"
+    return installed if installed.is_dir() else package.parent / "networks"
+
+
+NETWORKS_DIR = _networks_dir()
 """Folder holding the bundled sites (one sub-folder per site)."""
 
 Maneuver = Literal["left", "straight", "right"]
@@ -219,13 +230,73 @@ def load_site(site: str | Path) -> Site:
     return loaded
 
 
+def _non_finite(obj: object, key: str = ""):
+    """Dotted keys of the NaN or infinite numbers in a (nested) config."""
+    if dataclasses.is_dataclass(obj):
+        for f in dataclasses.fields(obj):
+            yield from _non_finite(getattr(obj, f.name), f"{key}.{f.name}" if key else f.name)
+    elif isinstance(obj, (list, tuple)):
+        for i, v in enumerate(obj):
+            yield from _non_finite(v, f"{key}[{i}]")
+    elif isinstance(obj, dict):
+        for k, v in obj.items():
+            yield from _non_finite(v, f"{key}.{k}")
+    elif isinstance(obj, float) and not math.isfinite(obj):
+        yield key
+
+
+def _read_net(site: Site, yaml_path: Path):
+    """The site's net; a ConfigError naming the file if it is not a complete SUMO net."""
+    path = site.net_file
+    if not path.is_file():
+        raise ConfigError(f"{yaml_path}: net: file {path} not found")
+    try:
+        _, root = next(ET.iterparse(path, events=("start",)))
+    except (ET.ParseError, StopIteration) as exc:
+        raise ConfigError(f"{path}: not an XML file ({exc})") from None
+    if root.tag != "net":
+        raise ConfigError(f"{path}: not a SUMO net (root element <{root.tag}>, not <net>)")
+    try:
+        net = site.net
+    except Exception as exc:  # sumolib's SAX parser: a truncated or malformed file
+        raise ConfigError(f"{path}: not a readable SUMO net ({exc})") from None
+    if not net.getEdges():
+        raise ConfigError(f"{path}: the net has no edges")
+    return net
+
+
+def _check_buildings_off_the_road(site: Site, net, yaml_path: Path) -> None:
+    """A building polygon must not cover a lane or crosswalk: it would blind every sensor there."""
+    import shapely
+    from shapely.geometry import LineString, Polygon
+
+    lanes, shapes = [], []
+    for edge in net.getEdges(withInternal=True):
+        if edge.getFunction() == "walkingarea":  # its shape is an outline around the corner, not a lane
+            continue
+        for lane in edge.getLanes():
+            lanes.append((lane.getID(), edge.getFunction()))
+            shapes.append(LineString([p[:2] for p in lane.getShape()]).buffer(lane.getWidth() / 2.0, cap_style="flat"))
+    shapes = shapely.STRtree(shapes)
+    for i, b in enumerate(site.config.buildings):
+        poly = Polygon(b.polygon)
+        hits = shapes.query(poly, predicate="intersects")  # a crosswalk first: it lies over road lanes
+        for k in sorted(hits, key=lambda k: (lanes[k][1] != "crossing", k)):
+            if poly.intersection(shapes.geometries[k]).area > 0.01:  # m^2: more than touching
+                lane, function = lanes[k]
+                what = "crosswalk" if function == "crossing" else "lane"
+                raise ConfigError(f"{yaml_path}: buildings[{i}] ({b.name}).polygon: covers {what} {lane} "
+                                  f"of {site.config.net} (a building on the road blinds every sensor)")
+
+
 def _validate(site: Site, yaml_path: Path) -> None:
     from shapely.geometry import Polygon
     from shapely.validation import explain_validity
 
     cfg = site.config
-    if not site.net_file.is_file():
-        raise ConfigError(f"{yaml_path}: net: file {site.net_file} not found")
+    bad = next(_non_finite(cfg), None)
+    if bad is not None:
+        raise ConfigError(f"{yaml_path}: {bad}: must be a finite number")
     for i, b in enumerate(cfg.buildings):
         where = f"{yaml_path}: buildings[{i}] ({b.name})"
         if len(b.polygon) < 3:
@@ -233,13 +304,27 @@ def _validate(site: Site, yaml_path: Path) -> None:
         poly = Polygon(b.polygon)
         if not poly.is_valid or poly.area <= 0:
             raise ConfigError(f"{where}.polygon: not a valid polygon ({explain_validity(poly)})")
-    net = site.net
+    for key in ("cavs", "hdvs", "pedestrians_per_hour", "cyclists_per_hour"):
+        if getattr(cfg.demand, key) < 0:
+            raise ConfigError(f"{yaml_path}: demand.{key}: must be >= 0, got {getattr(cfg.demand, key)}")
+    if not 0.0 <= cfg.demand.careless_pedestrian_share <= 1.0:
+        raise ConfigError(f"{yaml_path}: demand.careless_pedestrian_share: must be in [0, 1], "
+                          f"got {cfg.demand.careless_pedestrian_share}")
+    for what, items in (("routes", cfg.routes), ("walks", cfg.walks)):
+        for i, item in enumerate(items):
+            if item.weight < 0:
+                name = f" ({item.id})" if what == "routes" else ""
+                raise ConfigError(f"{yaml_path}: {what}[{i}]{name}.weight: must be >= 0, got {item.weight}")
+    net = _read_net(site, yaml_path)
+    _check_buildings_off_the_road(site, net, yaml_path)
     ids = [r.id for r in cfg.routes]
     if len(set(ids)) != len(ids):
         raise ConfigError(f"{yaml_path}: routes: duplicate route ids")
     if not cfg.routes:
         raise ConfigError(f"{yaml_path}: routes: at least one route is required")
     for i, r in enumerate(cfg.routes):
+        if not r.edges:
+            raise ConfigError(f"{yaml_path}: routes[{i}] ({r.id}).edges: a route needs at least one edge")
         for e in r.edges:
             if not net.hasEdge(e):
                 raise ConfigError(f"{yaml_path}: routes[{i}] ({r.id}).edges: edge {e!r} is not in {cfg.net}")

@@ -2,11 +2,15 @@
 
 Every perception tick the twin computes, against the site's buildings, what
 the RSU's LiDAR and each CAV's onboard LiDAR see (and what each HDV driver
-sees); turns those into detections delayed by the perception latency; sends
-each CAV's report to the RSU over the V2I uplink (delayed like every
-message); fuses the RSU's own detections with the reports that have arrived;
-broadcasts the fused list over the downlink (for cooperative perception);
-and hides from each HDV's junction model the foes its driver cannot see.
+sees); sends each CAV's report to the RSU over the V2I uplink (delayed like
+every message); fuses the RSU's own detections of the tick with the reports
+once they have arrived (the uplink delay later) and makes the fused view
+available a perception latency after that, stamped with the time of its oldest
+detection (:attr:`LocalTwin.fused_state_s`); broadcasts the fused list over the
+downlink (for cooperative perception); and hides from each HDV's junction model
+the foes its driver cannot see. The uplink delay and the RSU's perception
+latency (``rsu.latency_s``) must be whole numbers of steps, and both are 0 by
+default: the paper's 50 ms is the end-to-end delay of the downlink (``--delay``).
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ from v2i2v.perception import (
     detect,
     driver_eyes,
     fuse,
+    fuse_with_times,
     hidden_foes,
     onboard_lidar,
     rsu_lidar,
@@ -44,7 +49,9 @@ class PerceptionConfig:
 
     enabled: bool = True  # False: controllers see ground truth (no occlusion, no latency)
     interval_s: float = 0.1  # perception tick [s]
-    rsu: SensorConfig = field(default_factory=rsu_lidar)  # the RSU's LiDAR (range from site.yaml)
+    # the RSU's LiDAR (range from site.yaml); its latency_s is the RSU's perception latency, a
+    # whole number of steps, 0 by default (the paper's 50 ms is end to end, see the module doc)
+    rsu: SensorConfig = field(default_factory=lambda: rsu_lidar(latency_s=0.0))
     onboard: SensorConfig = field(default_factory=onboard_lidar)  # each CAV's LiDAR
     driver: SensorConfig = field(default_factory=driver_eyes)  # an HDV driver's sight
     hdv_blindness: bool = True  # hide unseen foes from HDVs' junction model (junctionModel.ignoreIDs)
@@ -59,6 +66,7 @@ class LocalTwin:
         self.config = config
         self.step_length_s = step_length_s
         self.every = max(1, steps_of(config.interval_s, step_length_s, "perception interval"))
+        steps_of(config.rsu.latency_s, step_length_s, "RSU perception latency")  # an error, not a rounding
         rsu_cfg = dataclasses.replace(config.rsu, range_m=site.config.rsu.lidar_range_m)
         self.perception = Perception.from_site(site, onboard=config.onboard, driver=config.driver, rsu=rsu_cfg)
         self.rsu_cfg = rsu_cfg
@@ -66,7 +74,10 @@ class LocalTwin:
         self.uplink: V2IChannel[RoadUsers] = V2IChannel(uplink, step_length_s, np.random.default_rng(rng.integers(2**32)))
         self.broadcast: V2IChannel[RoadUsers] = V2IChannel(broadcast, step_length_s,
                                                            np.random.default_rng(rng.integers(2**32)))
-        self._rsu_buffer: LatencyBuffer[RoadUsers] = LatencyBuffer(rsu_cfg.latency_s, step_length_s)
+        # the RSU's detections wait for the CAV reports of their tick, then fusion takes the perception latency
+        self._rsu_buffer: LatencyBuffer[RoadUsers] = LatencyBuffer(uplink.delay_s, step_length_s)
+        self._view_line: LatencyBuffer[tuple[RoadUsers, float]] = LatencyBuffer(rsu_cfg.latency_s, step_length_s)
+        self._fusion: tuple[RoadUsers, float] | None = None
         self._onboard_buffers: dict[str, LatencyBuffer[RoadUsers]] = {}
         self._reports: dict[str, RoadUsers] = {}
         self._broadcast_view: RoadUsers | None = None
@@ -75,6 +86,7 @@ class LocalTwin:
         self.rsu_first_seen: dict[str, float] = {}  # road user id -> first time the RSU saw it [s]
         self.onboard_first_seen: dict[tuple[str, str], float] = {}  # (CAV, road user) -> first time [s]
         self.fused: RoadUsers = RoadUsers.empty()
+        self.fused_state_s = 0.0  # time of the oldest detection in ``fused`` [s]
         self.now = 0.0
 
     def tick(self, users: RoadUsers, api: Any, hdv_ids: Sequence[str] = ()) -> None:
@@ -99,8 +111,13 @@ class LocalTwin:
         last = getattr(self, "_fused_sources", ())
         # new detections arrive every other step: fuse again only when a source changed (same inputs, same result)
         if own is None or len(sources) != len(last) or any(a is not b for a, b in zip(sources, last)):
-            self.fused = fuse(own if own is not None else RoadUsers.empty(now), list(sources[1:]))
+            fused, times = fuse_with_times(own if own is not None else RoadUsers.empty(now), list(sources[1:]))
+            self._fusion = (fused, float(times.min()) if len(times) else float(fused.time_s))
             self._fused_sources = sources
+        self._view_line.push(self._fusion, now)
+        ready = self._view_line.get(now)
+        if ready is not None:
+            self.fused, self.fused_state_s = ready
 
     def _sense(self, users: RoadUsers, now: float, api: Any, hdv_ids: Sequence[str]) -> None:
         cav_rows = users.is_cav.nonzero()[0].tolist()

@@ -1,0 +1,160 @@
+"""Path-aware TTC, encounter types, one event per encounter and the RSU scope, on hand-built paths."""
+
+import math
+
+import numpy as np
+import pytest
+
+from test_metrics_passage import DT, snapshot
+from v2i2v.metrics import MetricsConfig, PassageTracker
+from v2i2v.metrics.geometry import pair_ttc_and_gap
+from v2i2v.metrics.paths import polyline_path, straight_path
+from v2i2v.metrics.projection import _sampled_ttc, encounter_type, path_ttc, project
+from v2i2v.metrics.summary import summarize
+from v2i2v.world import Kind, footprints
+
+
+class FixedPaths:
+    """A path provider with given paths (None: straight on), as RoutePaths answers for a running net."""
+
+    crosswalks = ()
+
+    def __init__(self, paths):
+        self.paths = paths
+
+    def path(self, uid, is_person, lane, heading):
+        return self.paths.get(uid)
+
+    def retain(self, ids):
+        pass
+
+
+def left_turn(radius=10.0, approach=10.0, points=30):
+    """From (0, 0) east for ``approach`` m, a quarter circle left of ``radius``, then north."""
+    th = np.linspace(0.0, math.pi / 2, points)
+    arc = np.column_stack([approach + radius * np.sin(th), radius - radius * np.cos(th)])
+    end = arc[-1]
+    return np.vstack([[0.0, 0.0], arc, end + [0.0, 100.0]])
+
+
+def tracked(users_by_step, paths, **kw):
+    scope = kw.pop("scope_radius_m", None)
+    tr = PassageTracker(MetricsConfig(**kw), [], (0.0, 0.0), 25.0, DT, scope_radius_m=scope, paths=FixedPaths(paths))
+    for uid in {u[0] for step in users_by_step for u in step if u[0].startswith("cav")}:
+        tr.start(uid, 0.0)
+    events = []
+    for k, users in enumerate(users_by_step):
+        events += tr.update(snapshot(k * DT, users))
+    return {vid: tr.finish(vid, len(users_by_step) * DT) for vid in tr.open_ids}, events
+
+
+def test_a_turning_car_follows_its_turn():
+    # the CAV's front at (0, 0), 16 m/s, turning left; a car stands straight ahead, rear at x = 22 (translation:
+    # TTC 22/16 = 1.375 s, a conflict), and one on the road it turns into, rear at y = 18
+    path = polyline_path(left_turn(), lanes=("in", ":j", "north"))
+    ahead = ("hdv0", 24.0, 0.0, 0.0, 0.0)
+    beyond = ("hdv1", 20.0, 20.0, math.pi / 2, 0.0)
+    cav = ("cav0", -2.0, 0.0, 0.0, 16.0, Kind.CAR, True, "in")
+    straight_m, _ = tracked([[cav, ahead]], {})
+    assert straight_m["cav0"].conflicts == 1 and straight_m["cav0"].min_ttc_s == pytest.approx(22 / 16)
+    m, events = tracked([[cav, ahead]], {"cav0": path})
+    assert m["cav0"].conflicts == 0 and m["cav0"].min_ttc_s == math.inf and events == []
+    m, _ = tracked([[cav, beyond]], {"cav0": path})
+    # the front reaches the standing car's rear 8 m past the turn's end (its whole box is then northbound)
+    turn_end = path.s[len(left_turn()) - 1]  # the arc's last point (index shifted by the far start point)
+    assert m["cav0"].min_ttc_s == pytest.approx((turn_end + 8.0) / 16.0, abs=1e-3)
+
+
+def test_sampled_ttc_matches_the_exact_translation_case():
+    # straight paths: the sampled search with bisection against the exact separating-axis sweep
+    cases = [  # (x, y, heading, speed) of a and b
+        ((0, 0, 0, 15), (20, 0, 0, 10)),  # following
+        ((0, 0, 0, 10), (15, -12, math.pi / 2, 8)),  # crossing
+        ((0, 0, 0, 10), (30, 0.5, math.pi, 10)),  # head-on, slightly offset
+        ((0, 0, 0, 10), (30, 3.5, math.pi, 10)),  # passing on the next lane: never
+    ]
+    for a, b in cases:
+        xy = np.array([a[:2], b[:2]], dtype=float)
+        heading, speed = np.array([a[2], b[2]], float), np.array([a[3], b[3]], float)
+        length, width = np.array([4.0, 4.0]), np.array([2.0, 2.0])
+        paths = [straight_path(xy[i], heading[i]) for i in range(2)]
+        proj = project(paths, length / 2, speed, length, width, xy, heading, 10.0)
+        fp = footprints(xy, heading, length, width)
+        vel = speed[:, None] * np.stack([np.cos(heading), np.sin(heading)], axis=1)
+        exact = pair_ttc_and_gap(fp[[0]], vel[[0]], fp[[1]], vel[[1]], 10.0, with_gap=False)[0][0]
+        assert path_ttc(proj, np.array([0]), np.array([1]), 10.0)[0] == pytest.approx(exact)
+        sampled = _sampled_ttc(proj, np.array([0]), np.array([1]), 10.0, 0.1, 8)[0]
+        if math.isinf(exact):
+            assert math.isinf(sampled)
+        else:
+            assert sampled == pytest.approx(exact, abs=0.1 / 2**8 + 1e-9)
+
+
+def _two(paths, xy, heading, speed=(10.0, 10.0)):
+    xy, heading = np.array(xy, float), np.array(heading, float)
+    length, width = np.array([4.0, 4.0]), np.array([2.0, 2.0])
+    s0 = [p.front_s(0.0, 4.0, False) if p.follow else 2.0 for p in paths]
+    return project(paths, np.array(s0), np.array(speed, float), length, width, xy, heading, 10.0)
+
+
+def test_encounter_types():
+    east = np.array([[0.0, 0.0], [100.0, 0.0]])
+    # same path, one behind the other: rear-end
+    p = _two([polyline_path(east, lanes=("a", ":j", "b")), polyline_path(east + [10, 0], lanes=("a", ":j", "b"))],
+             [(-2, 0), (8, 0)], [0, 0])
+    assert encounter_type(p, 0, 1, "vehicle", 1.0) == "rear_end"
+    # different lanes now, a common lane ahead: merging
+    p = _two([polyline_path(east, lanes=("a", ":j1", "c")), polyline_path(east + [0, 3], lanes=("b", ":j2", "c"))],
+             [(-2, 0), (-2, 3)], [0, 0])
+    assert encounter_type(p, 0, 1, "vehicle", 1.0) == "merging"
+    # no lane in common, perpendicular at contact: crossing
+    north = np.array([[10.0, -20.0], [10.0, 80.0]])
+    p = _two([polyline_path(east, lanes=("a", ":j1", "c")), polyline_path(north, lanes=("b", ":j2", "d"))],
+             [(-2, 0), (10, -22)], [0, math.pi / 2])
+    assert encounter_type(p, 0, 1, "vehicle", 1.0) == "crossing"
+    assert encounter_type(p, 0, 1, "pedestrian", 1.0) == "pedestrian"
+    assert encounter_type(p, 0, 1, "cyclist", 1.0) == "cyclist"
+    # without lanes: by geometry (behind in line: rear-end; beside: merging)
+    p = _two([straight_path(np.array([0.0, 0.0]), 0.0), straight_path(np.array([8.0, 0.0]), 0.0)], [(0, 0), (8, 0)], [0, 0])
+    assert encounter_type(p, 0, 1, "vehicle", 0.5) == "rear_end"
+    p = _two([straight_path(np.array([0.0, 0.0]), 0.0), straight_path(np.array([3.0, 1.5]), 0.0)], [(0, 0), (3, 1.5)], [0, 0])
+    assert encounter_type(p, 0, 1, "vehicle", 0.0) == "merging"
+
+
+def test_a_cav_cav_conflict_is_one_event():
+    # cav0 15 m/s closes on cav1 10 m/s, gap 6 m: TTC 1.2 s, for both passages
+    steps = [[("cav0", 0.0 + 15 * DT * k, 0, 0, 15), ("cav1", 10.0 + 10 * DT * k, 0, 0, 10)] for k in range(5)]
+    m, events = tracked(steps, {})
+    assert [e.kind for e in events] == ["conflict"]
+    assert (events[0].vehicle_id, events[0].other_id, events[0].conflict_type) == ("cav0", "cav1", "rear_end")
+    assert m["cav0"].conflicts == m["cav1"].conflicts == 1
+    assert (m["cav0"].conflicts_rear_end, m["cav1"].conflicts_rear_end) == (1, 0)
+    import pandas as pd
+
+    summary = summarize(pd.DataFrame([{**vars(x), "travel_time_s": 1.0} for x in m.values()]))
+    assert summary["conflict_rate"] == pytest.approx(0.5)  # one event over two passages
+    assert summary["conflicts_by_type"]["rear_end"] == 1
+
+
+def test_scope_and_trip_counts():
+    # the same following conflict 100 m from the RSU: outside a 65 m scope, inside the whole trip
+    steps = [[("cav0", 100.0, 0, 0, 15), ("hdv0", 110.0, 0, 0, 10)]]
+    m, events = tracked(steps, {}, scope_radius_m=65.0)
+    assert (m["cav0"].conflicts, m["cav0"].conflicts_trip, m["cav0"].conflicts_rear_end) == (0, 1, 0)
+    assert len(events) == 1 and events[0].in_scope is False
+    assert m["cav0"].min_ttc_s == math.inf and math.isnan(m["cav0"].drac_max)
+    m, events = tracked(steps, {}, scope_radius_m=150.0)
+    assert (m["cav0"].conflicts, m["cav0"].conflicts_trip, m["cav0"].conflicts_rear_end) == (1, 1, 1)
+    assert m["cav0"].min_ttc_s == pytest.approx(1.2) and events[0].in_scope is True
+
+
+def test_an_encounter_ends_when_the_pair_leaves_range():
+    close, far = ("hdv0", 10.0, 0, 0, 10), ("hdv0", 80.0, 0, 0, 10)
+    calm = ("hdv0", 30.0, 0, 0, 15)  # in range, pulling away: TTC inf
+    cav = ("cav0", 0.0, 0, 0, 15)
+    # below the threshold, above it (still in range), below again: one encounter, one event
+    _, events = tracked([[cav, close], [cav, calm], [cav, close]], {})
+    assert len(events) == 1
+    # below, out of range, below again: two encounters
+    m, events = tracked([[cav, close], [cav, far], [cav, close]], {})
+    assert len(events) == 2 and m["cav0"].conflicts == 2

@@ -1,0 +1,234 @@
+"""The paths road users will follow, for the path-aware TTC (DESIGN.md, "Metrics").
+
+A :class:`Path` is a polyline in travel order with arc lengths, extended far
+along its first and last segments so that a position before its start or past
+its end is extrapolated straight. Its arc length 0 is the start of the road
+user's current lane (or, for a straight path, an arbitrary point behind it).
+
+:class:`RoutePaths` builds them from ground truth (the metrics are the
+experimenter's view, not the twin's):
+
+- a vehicle (car, bus, bicycle) follows its route: its current lane, then the
+  connections to the next route edges, through their junction-internal lanes
+  (``via`` lanes, chained), so a turning car follows its turn. Where its lane
+  has no connection to the next route edge (it has a lane change to make), the
+  connection from the nearest lane of the edge that has one is taken;
+- a person follows its current lane (sidewalk or crossing) in the direction it
+  walks, then straight on; on a walking area (no line to follow) straight
+  along its heading.
+
+Each path is built once per (road user, lane) and cached. Crosswalks a vehicle
+path runs over are listed with the arc length where the path enters them (for
+the pedestrian-yielding measure).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import shapely
+from shapely.geometry import LineString
+
+_FAR_M = 1.0e4  # the straight extension beyond a path's ends [m]
+
+
+@dataclass(frozen=True)
+class Crosswalk:
+    """A pedestrian crossing of the net."""
+
+    lane_id: str  # its (only) lane, ":<junction>_c<k>_0"
+    polygon: shapely.Polygon  # the lane's area (shape buffered by half its width, flat ends)
+
+
+@dataclass(frozen=True)
+class Path:
+    """A road user's path ahead, in travel order."""
+
+    xy: np.ndarray  # (k, 2) points, first and last far out along the end segments [m]
+    s: np.ndarray  # (k,) arc length of each point, 0 at the start of the current lane [m]
+    lanes: tuple[str, ...] = ()  # lanes it runs over, current first (internal lanes included)
+    reverse: bool = False  # a person walking against its lane's direction: arc length runs backwards
+    crosswalks: tuple[tuple[str, float], ...] = ()  # (crosswalk lane, arc length where the path enters it)
+    lane_geom_factor: float = 1.0  # shape length / SUMO length of the current lane (positions are scaled)
+    lane_length_m: float = 0.0  # SUMO length of the current lane [m]
+    follow: bool = True  # False for a straight line along the heading (no lane to follow)
+
+    def front_s(self, lane_pos_m: float, length_m: float, is_person: bool) -> float:
+        """Arc length of the front of a road user at SUMO lane position ``lane_pos_m``.
+
+        SUMO places vehicles by their front bumper and persons by their centre.
+        """
+        s = lane_pos_m * self.lane_geom_factor
+        if self.reverse:
+            s = self.lane_length_m * self.lane_geom_factor - s
+        return s + (length_m / 2.0 if is_person else 0.0)
+
+
+def polyline_path(points: np.ndarray, **fields: Any) -> Path:
+    """A :class:`Path` through ``points`` (k >= 2, repeats dropped), extended far at both ends."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    keep = np.ones(len(pts), dtype=bool)
+    keep[1:] = np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-9
+    pts = pts[keep]
+    if len(pts) < 2:
+        raise ValueError("a path needs two distinct points")
+    d0 = (pts[1] - pts[0]) / np.linalg.norm(pts[1] - pts[0])
+    d1 = (pts[-1] - pts[-2]) / np.linalg.norm(pts[-1] - pts[-2])
+    xy = np.concatenate([pts[:1] - _FAR_M * d0, pts, pts[-1:] + _FAR_M * d1])
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(xy, axis=0), axis=1))]) - _FAR_M
+    return Path(xy=xy, s=s, **fields)
+
+
+def straight_path(xy: np.ndarray, heading: float) -> Path:
+    """A straight line through ``xy`` along ``heading``, arc length 0 at ``xy`` (translation only)."""
+    h = np.array([math.cos(heading), math.sin(heading)])
+    return polyline_path(np.stack([xy, xy + h]), follow=False)
+
+
+class RoutePaths:
+    """Ground-truth paths of the road users of a running simulation (see the module docstring).
+
+    ``net`` is the site's sumolib net (internal lanes and crossings
+    included); ``sim`` the :class:`~v2i2v.sim.simulation.Simulation` (started
+    by the time paths are asked for), whose ``api`` is read for routes
+    (``vehicle.getRoute``, ``vehicle.getRouteIndex``) when a vehicle enters a
+    lane; ``length_m`` how far ahead a vehicle path reaches.
+    """
+
+    def __init__(self, net: Any, sim: Any, length_m: float = 250.0) -> None:
+        self.net = net
+        self.sim = sim
+        self.length_m = float(length_m)
+        self._cache: dict[str, tuple[tuple[str, bool], Path | None]] = {}
+        self.crosswalks = tuple(
+            Crosswalk(lane.getID(), LineString(lane.getShape()).buffer(lane.getWidth() / 2.0, cap_style="flat"))
+            for edge in net.getEdges(withInternal=True) if edge.getFunction() == "crossing"
+            for lane in edge.getLanes()
+        )
+        self._crosswalk_polys = np.array([c.polygon for c in self.crosswalks], dtype=object)
+        shapely.prepare(self._crosswalk_polys)
+
+    def path(self, uid: str, is_person: bool, lane_id: str, heading: float) -> Path | None:
+        """The path of road user ``uid`` now on ``lane_id`` (for a person, the lane id
+        SUMO reports for it), or None where none can be built (the caller goes straight)."""
+        reverse = False
+        if is_person and lane_id:
+            reverse = self._walks_backwards(lane_id, heading)
+        key = (lane_id, reverse)
+        hit = self._cache.get(uid)
+        if hit is not None and hit[0] == key:
+            return hit[1]
+        try:
+            path = self._person_path(lane_id, reverse) if is_person else self._vehicle_path(uid, lane_id)
+        except (KeyError, ValueError):
+            path = None  # a lane the net does not hold (or a degenerate one): straight on
+        self._cache[uid] = (key, path)
+        return path
+
+    def retain(self, ids: set[str] | frozenset[str]) -> None:
+        """Forget the paths of road users not in ``ids`` (those that left)."""
+        for uid in [u for u in self._cache if u not in ids]:
+            del self._cache[uid]
+
+    # -- building ------------------------------------------------------------------------------
+
+    def _lane(self, lane_id: str) -> Any:
+        try:
+            return self.net.getLane(lane_id)
+        except (KeyError, ValueError, IndexError) as exc:  # sumolib's errors for a lane it does not hold
+            raise KeyError(lane_id) from exc
+
+    def _walks_backwards(self, lane_id: str, heading: float) -> bool:
+        if lane_id.startswith(":") and "_w" in lane_id:
+            return False  # a walking area has no direction
+        shape = np.asarray(self._lane(lane_id).getShape(), dtype=float)
+        d = shape[-1] - shape[0]
+        return bool(d[0] * math.cos(heading) + d[1] * math.sin(heading) < 0)
+
+    def _person_path(self, lane_id: str, reverse: bool) -> Path | None:
+        lane = self._lane(lane_id)
+        if lane.getEdge().getFunction() == "walkingarea":
+            return None
+        shape = np.asarray(lane.getShape(), dtype=float)
+        factor = _geom_factor(lane)
+        if reverse:
+            shape = shape[::-1]
+        return polyline_path(shape, lanes=(lane_id,), reverse=reverse, lane_geom_factor=factor,
+                             lane_length_m=lane.getLength())
+
+    def _vehicle_path(self, vid: str, lane_id: str) -> Path:
+        api = self.sim.api
+        route = api.vehicle.getRoute(vid)
+        index = api.vehicle.getRouteIndex(vid)
+        ahead = list(route[index + 1:]) if index >= 0 else []
+        lane = self._lane(lane_id)
+        lanes, shapes, total = [lane_id], [np.asarray(lane.getShape(), dtype=float)], _shape_length(lane.getShape())
+        current = lane
+        while total < self.length_m:
+            nxt = self._next_lane(current, ahead)
+            if nxt is None or nxt.getID() in lanes:
+                break
+            current = nxt
+            if current.getEdge().getFunction() != "internal" and ahead and current.getEdge().getID() == ahead[0]:
+                ahead.pop(0)
+            lanes.append(current.getID())
+            shapes.append(np.asarray(current.getShape(), dtype=float))
+            total += _shape_length(current.getShape())
+        path = polyline_path(np.concatenate(shapes), lanes=tuple(lanes), lane_geom_factor=_geom_factor(lane),
+                             lane_length_m=lane.getLength())
+        return _with_crosswalks(path, self)
+
+    def _next_lane(self, lane: Any, ahead: list[str]) -> Any | None:
+        """The lane after ``lane`` on the way to the route edges ``ahead``."""
+        if lane.getEdge().getFunction() == "internal":
+            out = [c for c in lane.getOutgoing() if not ahead or c.getToLane().getEdge().getID() in (ahead[0],)
+                   or c.getToLane().getEdge().getFunction() == "internal"]
+            out = out or lane.getOutgoing()
+            return out[0].getToLane() if out else None
+        if not ahead:
+            return None
+        target = ahead[0]
+        conns = [c for c in lane.getOutgoing() if c.getTo().getID() == target]
+        if not conns:  # a lane change still to make: the nearest lane of the edge that has the connection
+            here = lane.getIndex()
+            others = sorted(lane.getEdge().getLanes(), key=lambda ln: abs(ln.getIndex() - here))
+            for other in others:
+                conns = [c for c in other.getOutgoing() if c.getTo().getID() == target]
+                if conns:
+                    break
+        if not conns:
+            return None
+        via = conns[0].getViaLaneID()
+        return self._lane(via) if via else conns[0].getToLane()
+
+
+def _with_crosswalks(path: Path, paths: RoutePaths) -> Path:
+    """``path`` with the crosswalks its real part (not the far extensions) runs over."""
+    if not len(paths.crosswalks):
+        return path
+    line = LineString(path.xy[1:-1])
+    hits = shapely.intersects(paths._crosswalk_polys, line).nonzero()[0]
+    found = []
+    for k in hits.tolist():
+        inter = line.intersection(paths.crosswalks[k].polygon)
+        coords = shapely.get_coordinates(inter)
+        if len(coords):
+            entry = min(line.project(shapely.Point(c)) for c in coords)
+            found.append((paths.crosswalks[k].lane_id, float(entry + path.s[1])))
+    if not found:
+        return path
+    return Path(xy=path.xy, s=path.s, lanes=path.lanes, reverse=path.reverse, crosswalks=tuple(sorted(found, key=lambda c: c[1])),
+                lane_geom_factor=path.lane_geom_factor, lane_length_m=path.lane_length_m, follow=path.follow)
+
+
+def _shape_length(shape: Any) -> float:
+    pts = np.asarray(shape, dtype=float)
+    return float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
+
+
+def _geom_factor(lane: Any) -> float:
+    length = lane.getLength()
+    return _shape_length(lane.getShape()) / length if length > 0 else 1.0
