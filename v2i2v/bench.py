@@ -15,9 +15,11 @@ perception's cost per simulated second. Prints a table and writes
 
 The learning environment's costs follow (:func:`run_env_case`): per agent count (1, 3
 and 6 CAVs among 14 HDVs, tokushima by default) the reset's wall time (warm state loaded,
-CAVs placed, run to the first decision) and each decision's wall time, split into SUMO's
-own step, the rest of the co-simulation step (twin, onboard planner, metrics) and the env's
-own code (observation, reward, bookkeeping), with decisions per wall second.
+CAVs placed, run to the first decision; with SUMO's share: its start, the state load and its
+steps) and each decision's wall time, split into SUMO's own step, the rest of the
+co-simulation step (the twin's perception, the zone, actuation, the onboard planner; the env
+runs without the passage metrics) and the env's own code (observation, reward, the approach's
+car following, bookkeeping), with decisions per wall second.
 
     python -m v2i2v.bench --sim-seconds 60 --sites fukuoka campus --controllers rule
     python -m v2i2v.bench --env-only --env-episodes 5
@@ -137,10 +139,12 @@ class EnvBenchResult:
     hdvs: int  # background HDVs [-]
     episodes: int  # episodes timed [-]
     reset_ms: float  # mean wall time of reset() [ms]
+    reset_sumo_ms: float  # of which SUMO: its start, the warm state's load and its steps [ms]
+    reset_steps: float  # mean simulation steps from the placement to the first decision [-]
     decisions: int  # decisions timed (steps that ran exactly one decision interval) [-]
     step_ms: float  # mean wall time of one decision, step() as a whole [ms]
     sumo_ms: float  # of which SUMO's own step (simulationStep) [ms]
-    cosim_ms: float  # of which the rest of the co-simulation step (twin, onboard planner, metrics) [ms]
+    cosim_ms: float  # of which the rest of the co-simulation step (twin, zone, actuation, onboard planner) [ms]
     env_ms: float  # of which the env's own code (actions, observation, reward, bookkeeping) [ms]
     mean_agents: float  # mean controlled CAVs per decision [-]
 
@@ -160,16 +164,26 @@ def run_env_case(site: str, agents: int, episodes: int = 3, hdvs: int = 14, seed
     import numpy as np
 
     import v2i2v
+    from v2i2v.sim.simulation import Simulation
 
     env = v2i2v.make_parallel_env(site, n_cavs_max=max(agents, 1), n_cavs=agents, hdvs=hdvs,
                                   max_episode_s=max_episode_s, end_on_collision=False, cache_dir=cache_dir)
-    resets, step_s, sumo_s, cosim_s, counts = [], [], [], [], []
+    resets, reset_sumo, reset_steps, step_s, sumo_s, cosim_s, counts = [], [], [], [], [], [], []
+    during_reset: dict[str, float] = defaultdict(float)
+    sumo_calls = {name: getattr(Simulation, name) for name in ("start", "load_state", "step")}
     try:
         env.reset(seed=seed + 10**6)  # makes the pool (once per cache) outside the timing
         for ep in range(episodes):
+            for name, fn in sumo_calls.items():  # SUMO's share of the reset
+                setattr(Simulation, name, _timed(fn, during_reset, "sumo"))
+            before_reset = during_reset["sumo"]
             t0 = time.perf_counter()
             env.reset(seed=seed + ep)
             resets.append(time.perf_counter() - t0)
+            for name, fn in sumo_calls.items():
+                setattr(Simulation, name, fn)
+            reset_sumo.append(during_reset["sumo"] - before_reset)
+            reset_steps.append(env.cosim.steps)
             acc: dict[str, float] = defaultdict(float)
             env.cosim.sim.step = _timed(env.cosim.sim.step, acc, "sumo")
             env.cosim.step = _timed(env.cosim.step, acc, "cosim")
@@ -186,9 +200,12 @@ def run_env_case(site: str, agents: int, episodes: int = 3, hdvs: int = 14, seed
                     cosim_s.append(acc["cosim"] - before.get("cosim", 0.0))
                     counts.append(n)
     finally:
+        for name, fn in sumo_calls.items():
+            setattr(Simulation, name, fn)
         env.close()
     ms = lambda xs: 1e3 * float(np.mean(xs)) if xs else float("nan")  # noqa: E731
     return EnvBenchResult(site=site, agents=agents, hdvs=hdvs, episodes=episodes, reset_ms=ms(resets),
+                          reset_sumo_ms=ms(reset_sumo), reset_steps=float(np.mean(reset_steps)),
                           decisions=len(step_s), step_ms=ms(step_s), sumo_ms=ms(sumo_s),
                           cosim_ms=ms(cosim_s) - ms(sumo_s), env_ms=ms(step_s) - ms(cosim_s),
                           mean_agents=float(np.mean(counts)) if counts else float("nan"))
@@ -198,11 +215,13 @@ def _env_table(results: list[EnvBenchResult]):
     from rich.table import Table
 
     table = Table(title="v2i2v learning env: wall ms per reset and per decision (constant-speed policy)")
-    for col in ("site", "CAVs", "HDVs", "episodes", "reset ms", "decisions", "agents/decision", "step ms",
+    for col in ("site", "CAVs", "HDVs", "episodes", "reset ms", "reset SUMO ms", "reset steps", "decisions",
+                "agents/decision", "step ms",
                 "SUMO ms", "co-sim rest ms", "env ms", "decisions/s"):
         table.add_column(col, justify="right")
     for r in results:
-        table.add_row(r.site, str(r.agents), str(r.hdvs), str(r.episodes), f"{r.reset_ms:.0f}", str(r.decisions),
+        table.add_row(r.site, str(r.agents), str(r.hdvs), str(r.episodes), f"{r.reset_ms:.0f}",
+                      f"{r.reset_sumo_ms:.0f}", f"{r.reset_steps:.0f}", str(r.decisions),
                       f"{r.mean_agents:.2f}", f"{r.step_ms:.2f}", f"{r.sumo_ms:.2f}", f"{r.cosim_ms:.2f}",
                       f"{r.env_ms:.2f}", f"{r.decisions_per_s:.0f}")
     return table

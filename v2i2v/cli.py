@@ -109,8 +109,11 @@ def sites() -> None:
 @app.command()
 def simulate(
     ctx: typer.Context,
-    site: str = typer.Option(..., "--site", help="Bundled site name (hyogo, fukuoka, tokushima, campus) or a site folder."),
+    site: Optional[str] = typer.Option(None, "--site", help="Bundled site name (hyogo, fukuoka, tokushima, campus) or a site folder (required without --config)."),
     controller: str = typer.Option("rsu-fcfs", "--controller", help="Who drives the CAVs in the RSU zone."),
+    controller_option: list[str] = typer.Option([], "--controller-option", help="A setting of the controller's config, key=value (repeatable; nested keys dotted: planner.min_gap_m=3)."),
+    policy: Optional[Path] = typer.Option(None, "--policy", help="Checkpoint of --controller policy (the same as --controller-option checkpoint=PATH)."),
+    config_file: Optional[Path] = typer.Option(None, "--config", help="Run from this config file (a run's config.yaml reruns it); only --out, --overwrite and --show-perception may be added."),
     passages: int = typer.Option(200, "--passages", help="CAV passages to complete."),
     seed: int = typer.Option(0, "--seed", help="Seed of SUMO and every random stream."),
     out: Path = typer.Option(Path("runs/latest"), "--out", help="Output folder."),
@@ -138,44 +141,85 @@ def simulate(
 ) -> None:
     """Run a site until PASSAGES CAV passages are done; write config, passages, events and summary."""
     from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from v2i2v.channel.v2i import ChannelConfig
     from v2i2v.config import ConfigError
     from v2i2v.io.results import OutputError, RunWriter
-    from v2i2v.metrics.passage import MetricsConfig
-    from v2i2v.perception import rsu_lidar
-    from v2i2v.sim.cosim import EVENT_COLUMNS, PASSAGE_COLUMNS, STRING_COLUMNS, CoSimulation, RunConfig
-    from v2i2v.twin.local import PerceptionConfig
+    from v2i2v.sim.cosim import EVENT_COLUMNS, PASSAGE_COLUMNS, STRING_COLUMNS, CoSimulation
 
-    console = Console()
     check_numbers(ctx)
     if gui and not os.environ.get("DISPLAY"):
         fail("--gui needs a display (DISPLAY is not set)")
     try:
-        if loss_model not in ("bernoulli", "bursty"):
-            raise ValueError(f"--loss-model must be bernoulli or bursty, got {loss_model!r}")
-        if delay is not None and delay < 0:
-            raise ValueError(f"--delay must be >= 0, got {delay:g} s")
-        link = ChannelConfig(delay_s=0.05 if delay is None else delay, jitter_s=jitter,
-                             loss="none" if loss == 0 else loss_model, loss_prob=loss, hold_s=hold)
-        interval = decision_interval if decision_interval is not None else max(0.1, step_length)
-        config = RunConfig(site=site, controller=controller, passages=passages, seed=seed, scenario=scenario,
-                           scenario_pedestrian=pedestrian, step_length_s=step_length,
-                           decision_interval_s=interval, warmup_s=warmup, radius_m=radius, downlink=link,
-                           uplink=ChannelConfig(delay_s=uplink_delay),
-                           perception=PerceptionConfig(interval_s=perception_interval,
-                                                       rsu=rsu_lidar(latency_s=perception_latency)),
-                           max_sim_time_s=max_sim_time, gridlock_s=gridlock_time,
-                           metrics=MetricsConfig(scope_radius_m=metrics_radius),
-                           sumo_options=list(sumo_option), gui=gui,
-                           perception_picture=str(out / "perception.png") if show_perception else None)
+        if config_file is not None:
+            config = _config_from_file(ctx, config_file, out, show_perception)
+        elif site is None:
+            raise ValueError("--site is required (or --config FILE)")
+        else:
+            config = _config_from_options(ctx.params)
         cosim = CoSimulation(config)
         writer = RunWriter(out, overwrite=overwrite, passage_columns=PASSAGE_COLUMNS, event_columns=EVENT_COLUMNS,
                            string_columns=STRING_COLUMNS)
     except (ConfigError, OutputError, ValueError) as exc:
         fail(str(exc))
         return
+    _run(Console(), cosim, writer, config, out, show_perception)
+
+
+def _config_from_file(ctx: typer.Context, path: Path, out: Path, show_perception: bool):
+    """The RunConfig of ``--config``; an error if a run option is given beside it (edit the file)."""
+    from v2i2v.sim.cosim import RunConfig
+
+    allowed = {"config_file", "out", "overwrite", "show_perception"}
+    for param in ctx.command.params:
+        source = ctx.get_parameter_source(param.name)
+        if param.name not in allowed and source is not None and source.name == "COMMANDLINE":
+            raise ValueError(f"--config {path}: {param.opts[0]} cannot be combined with it (set it in the file)")
+    config = RunConfig.from_file(path)
+    picture = str(out / "perception.png") if show_perception or config.perception_picture else None
+    return dataclasses.replace(config, perception_picture=picture)
+
+
+def _config_from_options(p: dict[str, Any]):
+    """The RunConfig of ``simulate``'s options ``p`` (typer's parameters by name)."""
+    from v2i2v.channel.v2i import ChannelConfig
+    from v2i2v.controllers import parse_controller_options
+    from v2i2v.metrics.passage import MetricsConfig
+    from v2i2v.perception import rsu_lidar
+    from v2i2v.sim.cosim import RunConfig
+    from v2i2v.twin.local import PerceptionConfig
+
+    if p["loss_model"] not in ("bernoulli", "bursty"):
+        raise ValueError(f"--loss-model must be bernoulli or bursty, got {p['loss_model']!r}")
+    delay = p["delay"]
+    if delay is not None and delay < 0:
+        raise ValueError(f"--delay must be >= 0, got {delay:g} s")
+    link = ChannelConfig(delay_s=0.05 if delay is None else delay, jitter_s=p["jitter"],
+                         loss="none" if p["loss"] == 0 else p["loss_model"], loss_prob=p["loss"], hold_s=p["hold"])
+    step = p["step_length"]
+    interval = p["decision_interval"] if p["decision_interval"] is not None else max(0.1, step)
+    controller = p["controller"]
+    options = parse_controller_options(controller, p["controller_option"]) if p["controller_option"] else {}
+    if p["policy"] is not None:  # --policy PATH: the policy controller's checkpoint
+        if controller != "policy":
+            raise ValueError(f"--policy is the checkpoint of --controller policy, not of {controller!r}")
+        options = {**options, "checkpoint": str(p["policy"])}
+    return RunConfig(site=p["site"], controller=controller, controller_options=options, passages=p["passages"],
+                     seed=p["seed"], scenario=p["scenario"], scenario_pedestrian=p["pedestrian"], step_length_s=step,
+                     decision_interval_s=interval, warmup_s=p["warmup"], radius_m=p["radius"], downlink=link,
+                     uplink=ChannelConfig(delay_s=p["uplink_delay"]),
+                     perception=PerceptionConfig(interval_s=p["perception_interval"],
+                                                 rsu=rsu_lidar(latency_s=p["perception_latency"])),
+                     max_sim_time_s=p["max_sim_time"], gridlock_s=p["gridlock_time"],
+                     metrics=MetricsConfig(scope_radius_m=p["metrics_radius"]),
+                     sumo_options=list(p["sumo_option"]), gui=p["gui"],
+                     perception_picture=str(p["out"] / "perception.png") if p["show_perception"] else None)
+
+
+def _run(console, cosim, writer, config, out: Path, show_perception: bool) -> None:
+    """Run ``cosim`` into ``writer`` with a progress bar; the summary table, and the exit code of how it ended."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    controller, scenario, passages = config.controller, config.scenario, config.passages
     for line in config.warnings():
         console.print(f"[yellow]warning: {line}[/]")
     writer.write_config(cosim.resolved())
@@ -214,56 +258,73 @@ def evaluate(
     passages: int = typer.Option(200, "--passages", help="CAV passages per run."),
     scenario: Optional[str] = typer.Option(None, "--scenario", help="Scripted scenario (campus)."),
     pedestrian: bool = typer.Option(True, "--pedestrian/--no-pedestrian", help="Include the scenario's pedestrian."),
-    workers: int = typer.Option(2, "--workers", help="Parallel processes (libsumo: one simulation per process)."),
+    delay: str = typer.Option("0.05", "--delay", help="V2I delay sweep [s], comma-separated (e.g. 0.05,0.1,0.2,0.5); each a whole number of steps."),
+    loss: str = typer.Option("0", "--loss", help="V2I loss probability sweep [0..1), comma-separated."),
+    loss_model: str = typer.Option("bernoulli", "--loss-model", help="bernoulli or bursty (Gilbert-Elliott)."),
+    workers: int = typer.Option(2, "--workers", help="Parallel jobs (processes, or CPUs of a local Ray)."),
+    backend: str = typer.Option("process", "--backend", help="process (spawned processes) or ray (Ray tasks; pip install 'v2i2v[ray]')."),
+    address: Optional[str] = typer.Option(None, "--address", help="--backend ray: the cluster ('auto': the running one; default: a local one for the batch)."),
     max_sim_time: Optional[float] = typer.Option(None, "--max-sim-time", help="Stop a run after this much simulated time [s] (default 300 s per passage)."),
     out: Path = typer.Option(Path("runs/eval"), "--out", help="Output folder."),
-    overwrite: bool = typer.Option(False, "--overwrite", help="Replace runs already in --out."),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Run every job again, replacing finished runs in --out."),
 ) -> None:
-    """Batch evaluation: every site x controller x seed, in parallel processes; writes runs.csv and table.csv."""
+    """Batch evaluation: every site x controller x channel setting x seed, one process per job;
+    a rerun skips finished jobs. Writes runs.csv, table.csv, passages.parquet, evaluate.json."""
     from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-    from rich.table import Table
 
     from v2i2v.config import ConfigError
-    from v2i2v.evaluate import aggregate, jobs_for, parse_seeds, run_batch
-    from v2i2v.io.results import OutputError, check_output, finished_run
-    from v2i2v.sim.cosim import CoSimulation, RunConfig
+    from v2i2v.evaluate import jobs_for, parse_seeds, parse_values, settings_for
+    from v2i2v.evaluate_batch import plan, run_matrix
+    from v2i2v.io.results import OutputError, check_output
+    from v2i2v.sim.cosim import RunConfig
     from v2i2v.sites.site import load_site
 
     console = Console()
     check_numbers(ctx)
     try:
+        if backend not in ("process", "ray"):
+            raise ValueError(f"--backend must be process or ray, got {backend!r}")
+        if address is not None and backend != "ray":
+            raise ValueError("--address is for --backend ray")
+        if loss_model not in ("bernoulli", "bursty"):
+            raise ValueError(f"--loss-model must be bernoulli or bursty, got {loss_model!r}")
+        if workers < 1:
+            raise ValueError(f"--workers must be at least 1, got {workers}")
         check_output(out, overwrite=True)  # the batch folder itself: not below a file
         site_list = [s.strip() for s in sites_.split(",") if s.strip()]
         for s in site_list:
             load_site(s)
         base = RunConfig(site=site_list[0], passages=passages, scenario=scenario, scenario_pedestrian=pedestrian,
                          max_sim_time_s=max_sim_time)
+        settings = settings_for(parse_values(delay, "--delay"), parse_values(loss, "--loss"))
         jobs = jobs_for(base, site_list, [c.strip() for c in controllers.split(",") if c.strip()],
-                        parse_seeds(seeds), out)
-        for job in jobs:
-            CoSimulation(job.config)  # validates the scenario against the site
-            if not overwrite and finished_run(job.out):
-                raise OutputError(f"{job.out} holds another run; pass --overwrite")
+                        parse_seeds(seeds), out, settings, loss_model)
+        todo, outcomes = plan(jobs, overwrite)
     except (ConfigError, OutputError, ValueError) as exc:
         fail(str(exc))
         return
-    out.mkdir(parents=True, exist_ok=True)
-    with Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
-                  TimeElapsedColumn(), console=console) as progress:
-        task = progress.add_task("runs", total=len(jobs))
-        runs = run_batch(jobs, workers=workers, overwrite=overwrite,
-                         on_done=lambda row: progress.advance(task))
-    runs.to_csv(out / "runs.csv", index=False)
-    table = aggregate(runs)
-    table.to_csv(out / "table.csv", index=False)
-    view = Table(title=f"v2i2v evaluate ({len(jobs)} runs)")
-    for col in table.columns:
-        view.add_column(str(col))
-    for _, row in table.iterrows():
-        view.add_row(*[f"{v:.4g}" if isinstance(v, float) else str(v) for v in row])
-    console.print(view)
-    console.print(f"results in {out}/ (runs.csv, table.csv)")
+    meta = {"command": sys.argv, "matrix": {"sites": site_list, "controllers": sorted({j.config.controller for j in jobs}),
+                                            "seeds": parse_seeds(seeds), "delays_s": parse_values(delay, "--delay"),
+                                            "losses": parse_values(loss, "--loss"), "loss_model": loss_model,
+                                            "passages": passages}, "backend": backend, "workers": workers}
+    try:
+        code = run_matrix(console, jobs, todo, outcomes, out, meta, workers=workers, overwrite=overwrite,
+                          backend=backend, address=address)
+    except ValueError as exc:  # Ray not installed, or its cluster not reachable
+        fail(str(exc))
+        return
+    if code:
+        raise typer.Exit(code=code)
+
+
+from v2i2v.learn.train_cli import app as _train_app  # noqa: E402  (torch is imported by its commands only)
+app.add_typer(_train_app, name="train")
+
+from v2i2v.learn.cli import register as _register_data  # noqa: E402  (record, transitions)
+_register_data(app)
+
+from v2i2v.report import register as _register_report  # noqa: E402  (matplotlib is imported when it runs)
+_register_report(app)
 
 
 def main() -> None:  # pragma: no cover - entry point

@@ -47,7 +47,7 @@ def site(tmp_path_factory) -> Site:
 
 def controller(site: Site, config: FCFSConfig | None = None, signal_state=None) -> FCFSController:
     ctrl = FCFSController(config)
-    ctrl.reset(ControlContext(site=site, step_length_s=DT, signal_state=signal_state,
+    ctrl.reset(ControlContext(site=site, step_length_s=DT, signal_override=signal_state,
                               cav_routes={r.id: r for r in site.config.routes}))
     return ctrl
 

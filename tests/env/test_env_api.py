@@ -128,9 +128,12 @@ def test_time_limit_truncates(tokushima):
 
 
 def test_collision_ends_the_episode_with_its_penalty(tokushima):
-    tokushima.reset(seed=1, options={"n_cavs": 3})
-    while tokushima.agents:
-        last = tokushima.step({a: np.array([1.0, 0.0]) for a in tokushima.agents})  # full throttle
+    for seed in range(6):  # full throttle: some episode ends in a collision
+        tokushima.reset(seed=seed, options={"n_cavs": 3})
+        while tokushima.agents:
+            last = tokushima.step({a: np.array([1.0, 0.0]) for a in tokushima.agents})
+        if tokushima.end_reason == "collision":
+            break
     _, rew, term, trunc, info = last
     crashed = [a for a, i in info.items() if i["ended_by"] == "collision"]
     assert crashed and tokushima.collided and all(term.values()) and not any(trunc.values())

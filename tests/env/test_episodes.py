@@ -92,6 +92,30 @@ def test_placement_plans_overlapping_arrivals_outside_the_ring(site):
     assert within >= 0.7 * len(seeds), f"{within}/{len(seeds)}"
 
 
+@pytest.mark.parametrize("site_name", ["tokushima", "campus"])
+def test_realised_arrivals_fall_within_the_spread(cache, site_name):
+    """4-CAV episodes: the arrivals at the conflict areas projected at each CAV's takeover
+    (its takeover time plus the time it needs from where it is taken over, holding its speed:
+    what the placement controls; after the takeover the policy drives) fall within the 3 s
+    spread in most seeds, and each within half a second of its plan."""
+    env = v2i2v.make_parallel_env(site_name, n_cavs=4, end_on_collision=False, cache_dir=cache)
+    seeds, within, on_plan, cavs = range(6), 0, 0, 0
+    try:
+        for seed in seeds:
+            env.reset(seed=seed)
+            while env.agents and len(env.arrival_at_takeover_s) < len(env.placements):
+                env.step({a: np.zeros(2) for a in env.agents})  # hold speed
+            real, plan = env.arrival_at_takeover_s, env.planned_arrival_s
+            assert set(env.takeover_s) <= set(env.placements)
+            within += len(real) == 4 and np.ptp(list(real.values())) <= 3.0 + 1e-6
+            on_plan += sum(abs(real[v] - plan[v]) <= 0.5 for v in real)
+            cavs += len(plan)
+    finally:
+        env.close()
+    assert within >= 5, f"{within}/{len(seeds)}"  # measured: 6/6 on both sites (20/20 over 20 seeds)
+    assert on_plan >= 0.9 * cavs, f"{on_plan}/{cavs}"
+
+
 def test_movements_conflict_where_the_site_has_them(site):
     planner = ArrivalPlanner(site, SiteGeometry(site))
     routes = movement_routes(site, None)

@@ -9,7 +9,7 @@ from test_metrics_passage import DT, snapshot
 from v2i2v.metrics import MetricsConfig, PassageTracker
 from v2i2v.metrics.geometry import pair_ttc_and_gap
 from v2i2v.metrics.paths import polyline_path, straight_path
-from v2i2v.metrics.projection import _sampled_ttc, encounter_type, path_ttc, project
+from v2i2v.metrics.projection import _sampled_ttc, braking_contact, encounter_type, path_ttc, project
 from v2i2v.metrics.summary import summarize
 from v2i2v.world import Kind, footprints
 
@@ -158,3 +158,34 @@ def test_an_encounter_ends_when_the_pair_leaves_range():
     # below, out of range, below again: two encounters
     m, events = tracked([[cav, close], [cav, far], [cav, close]], {})
     assert len(events) == 2 and m["cav0"].conflicts == 2
+
+
+def test_braking_contact_follows_the_deceleration_under_way():
+    # a follower 10 m/s, 12.5 m of footprint gap behind a standing car: it meets it at constant speed (TTC 1.25 s);
+    # braking at 5 m/s^2 it stops in 10 m, short of it; at 3 m/s^2 it needs 16.7 m and still meets it
+    xy, heading = np.array([[0.0, 0.0], [16.5, 0.0]]), np.zeros(2)
+    length, width = np.array([4.0, 4.0]), np.array([2.0, 2.0])
+    paths = [straight_path(xy[i], 0.0) for i in range(2)]
+    for decel, meets in ((0.0, True), (-5.0, False), (-3.0, True)):
+        proj = project(paths, length / 2, np.array([10.0, 0.0]), length, width, xy, heading, 10.0,
+                       accel=np.array([decel, 0.0]))
+        assert path_ttc(proj, np.array([0]), np.array([1]), 10.0)[0] == pytest.approx(1.25)  # constant speed
+        assert braking_contact(proj, np.array([0]), np.array([1]), 10.0)[0] == meets
+
+
+def test_a_crossing_pair_braking_short_of_contact_is_no_conflict():
+    # cav0 eastbound 10 m/s; hdv0 northbound 8 m/s crossing its way: a crossing conflict at constant speed;
+    # with cav0 braking hard enough to stop before hdv0's way, not a conflict (braking_gate), unless the gate is off
+    import dataclasses
+
+    users = [("cav0", 0.0, 0.0, 0.0, 10.0), ("hdv0", 14.0, -11.0, math.pi / 2, 8.0)]
+
+    def run(decel, **kw):
+        tr = PassageTracker(MetricsConfig(**kw), [], (0.0, 0.0), 25.0, DT, paths=FixedPaths({}))
+        tr.start("cav0", 0.0)
+        snap = dataclasses.replace(snapshot(0.0, users), accel=np.array([decel, 0.0]))
+        return tr.update(snap)
+
+    assert [e.conflict_type for e in run(0.0)] == ["crossing"]
+    assert run(-9.0) == []  # stops in 5.6 m, its front 8 m short of hdv0's way
+    assert [e.conflict_type for e in run(-9.0, braking_gate=False)] == ["crossing"]

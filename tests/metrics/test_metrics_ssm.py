@@ -1,19 +1,25 @@
 """Our conflicts against SUMO's SSM device on short real runs, and the pedestrian-yielding measure.
 
-What agrees and what cannot, by design (see v2i2v.metrics.ssm):
+What is compared, and what is left out by design (see v2i2v.metrics.ssm):
 
-- SSM's encounter type 111 ("collision": both vehicles on the lane's centre
-  line overlap) with no collision reported by SUMO: under the sublane model a
-  cyclist rides beside a car in the same lane; our footprints are where SUMO
-  draws them, side by side. Such pairs are left out on both sides.
-- Crossing and merging TTC are defined differently in SSM (from the distance
-  to the conflict entry, and only if the leader's estimated exit is later than
-  the follower's entry, see test_metrics_sumo.py), and SSM gives no TTC for
-  vehicles on adjacent lanes (a lane change before it is complete); ours
-  projects both footprints along the paths. A pair near the 1.5 s threshold
-  can fall on either side of it in one and not the other, so the precision
-  held here is that of rear-end pairs (one path, the same definition); every
-  SSM conflict must be among ours (recall), whatever its type.
+- every vehicle-vehicle conflict pair with a CAV, whatever its type (rear-end,
+  merging, crossing): precision and recall both ways;
+- left out on both sides: pairs with a cyclist (under the sublane model a
+  cyclist rides at the lane's edge and a car passes it in the same lane; SSM
+  puts both on the lane's centre line and reports a following TTC, or its
+  type-111 "collision" once they are side by side; our footprints are where
+  SUMO draws them, side by side), and SSM's type-111 records of two vehicles
+  side by side in one lane that SUMO did not report as a collision.
+
+The definitions are SSM's where they differ from a pure constant-speed
+projection: a merging or crossing pair counts only if it is on a collision
+course with the decelerations under way (``MetricsConfig.braking_gate``, SSM's
+arrival-time estimate), and a vehicle with a lane change still to make is
+projected along its own lane (SSM: vehicles on adjacent lanes are not in
+conflict until one changes lane). A difference that remains by design: SSM
+drops a leader once it has entered a junction lane off its follower's route,
+while our footprints still see its rear on the follower's way (a diverging
+pair; one on campus under rsu-fcfs in 30 passages).
 """
 
 import math
@@ -43,7 +49,7 @@ def test_vehicle_conflicts_agree_with_ssm(tmp_path, site):
     agreement = compare_with_ssm(parse_ssm(ssm_file), pd.DataFrame(result.events), pd.DataFrame(result.passages))
     assert len(agreement.ssm) >= 2, agreement.describe()  # enough pairs for the figures to mean something
     assert agreement.recall >= 0.9, agreement.describe()
-    assert agreement.precision_of("rear_end") >= 0.9, agreement.describe()
+    assert agreement.precision >= 0.9, agreement.describe()  # all types: rear-end, merging, crossing
 
 
 def test_pedestrian_yield_is_measured_when_slowing(tmp_path):

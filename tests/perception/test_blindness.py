@@ -17,24 +17,19 @@ def test_hidden_foes_returns_exactly_the_hidden_ones(make_users):
     assert hidden_foes([0, 2], users, vis) == {"h1": ["c1", "p1"], "h2": []}
 
 
-class RecordingVehicleAPI:
-    """A plain recording stand-in for ``libsumo.vehicle``."""
+class RecordingSimulation:
+    """A plain recording stand-in for the Simulation's ``set_ignored_foes``."""
 
     def __init__(self) -> None:
         self.calls: list[tuple[str, str, str]] = []
 
-    def setParameter(self, vid: str, key: str, value: str) -> None:  # noqa: N802 (libsumo's name)
-        self.calls.append((vid, key, value))
-
-
-class RecordingAPI:
-    def __init__(self) -> None:
-        self.vehicle = RecordingVehicleAPI()
+    def set_ignored_foes(self, vid: str, foes: list[str]) -> None:
+        self.calls.append((vid, "junctionModel.ignoreIDs", " ".join(sorted(foes))))
 
 
 def test_apply_ignore_ids_calls_set_parameter_only_on_change():
-    api, cache = RecordingAPI(), IgnoreIdsCache()
-    calls = api.vehicle.calls
+    api, cache = RecordingSimulation(), IgnoreIdsCache()
+    calls = api.calls
 
     assert apply_ignore_ids(api, {"h1": ["b", "a"], "h2": []}, cache) == ["h1"]
     assert calls == [("h1", "junctionModel.ignoreIDs", "a b")]  # an empty set is SUMO's default: no call

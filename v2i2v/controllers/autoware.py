@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Callable, ClassVar, Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 import shapely
@@ -831,12 +831,17 @@ class AutowareController(Controller):
     """
 
     name = "autoware"
+    config_type = AutowareParams  # the onboard planner's settings
     takes_over = False
-    onboard_everywhere: ClassVar[bool] = True  # the onboard planner drives the CAVs in the zone too
-    with_rsu_detections: ClassVar[bool] = False  # the CAV also gets the RSU's fused detections (V2I downlink)
+    onboard_everywhere = True  # the onboard planner drives the CAVs in the zone too
+    with_rsu_detections = False  # the CAV also gets the RSU's fused detections (V2I downlink)
 
     def __init__(self, params: AutowareParams | None = None) -> None:
-        self.planner_params = params or AutowareParams()  # settings of the CAVs' onboard planner
+        self.params = params or AutowareParams()
+
+    @property
+    def planner_params(self) -> AutowareParams:
+        return self.params
 
     def act(self, view: RoadUsers, controlled: Sequence[str]) -> dict[str, Command]:
         return {}

@@ -26,12 +26,13 @@ from typing import Sequence
 import numpy as np
 import shapely
 
+from v2i2v.codec import Codec
+from v2i2v.controllers.autoware import AutowareParams
 from v2i2v.controllers.base import Command, ControlContext, Controller
 from v2i2v.controllers.kinematics import (
     IDMParams, accel_to_arrive, accel_to_stop, arrival_speed, idm_accel, stopping_distance, travel_time,
 )
-from v2i2v.controllers.lateral import centring_action, is_lefthand, lane_offset_m
-from v2i2v.sites.conflicts import ConflictMap, LanePath, conflict_map
+from v2i2v.sites.conflicts import ConflictMap, LanePath
 from v2i2v.world import SIGNAL_LEFT, SIGNAL_RIGHT, Kind, RoadUsers, footprints
 
 _STOP_STATES = frozenset("ru")
@@ -58,6 +59,8 @@ class FCFSConfig:
     # road traffic law asks for 30 m), so an unlit vehicle goes straight on [m]; 0 ignores signals.
     turn_signal_within_m: float = 20.0
     max_iterations: int = 30  # slot search steps before falling back to "after everything" [-]
+    # the CAVs' onboard planner, which drives them outside the RSU's zone
+    planner: AutowareParams = field(default_factory=AutowareParams)
 
 
 @dataclass
@@ -88,6 +91,7 @@ class FCFSController(Controller):
     """First-come-first-served reservation of conflict areas by the RSU."""
 
     name = "rsu-fcfs"
+    config_type = FCFSConfig
     takes_over = True
 
     def __init__(self, config: FCFSConfig | None = None) -> None:
@@ -99,6 +103,10 @@ class FCFSController(Controller):
         self._lc: dict[str, str] = {}  # CAV id -> target lane of the lane change under way
         self._upstream: dict[str, list[tuple[str, float]]] = {}
 
+    @property
+    def planner_params(self) -> AutowareParams:
+        return self.config.planner
+
     def reset(self, ctx: ControlContext) -> None:
         super().reset(ctx)
         self.arrival.clear()
@@ -109,8 +117,8 @@ class FCFSController(Controller):
         cav = ctx.site.config.cav
         self.idm = IDMParams(a_max=cav.accel_mps2, b_comf=cav.decel_mps2, min_gap_m=cav.min_gap_m,
                              time_headway_s=cav.tau_s)
-        self.map: ConflictMap = conflict_map(ctx.site)
-        self.lefthand = is_lefthand(ctx.site.net_file)
+        self.map: ConflictMap = ctx.conflicts
+        self.codec = ctx.codec if ctx.codec is not None else Codec(ctx.site)
 
     # -- one decision ------------------------------------------------------------------------
 
@@ -154,7 +162,7 @@ class FCFSController(Controller):
         if plan.lane_change:
             return float(plan.lane_change)
         lane = view.lane[plan.row] if view.lane else ""
-        return centring_action(lane_offset_m(self.ctx.site.net, lane, view.xy[plan.row], self.lefthand))
+        return self.codec.centring_lateral(lane, view.xy[plan.row])
 
     # -- road users the RSU does not drive ------------------------------------------------------
 
@@ -173,8 +181,6 @@ class FCFSController(Controller):
         return out
 
     def _signal(self, lane: str, cache: dict[str, str]) -> str:
-        if self.ctx.signal_state is None:
-            return "O"
         if lane not in cache:
             cache[lane] = self.ctx.signal_state(lane)
         return cache[lane]

@@ -3,19 +3,39 @@ per episode) and where the episode's CAVs start, so that they reach the junction
 
 Overlapping arrivals: the episode's N_t CAVs start just outside the RSU's observe ring,
 each on its route's first lane at the lane's speed limit (capped by the CAV's top speed),
-placed so that, driving on at that speed, they would reach their conflict areas within
-``arrival_spread_s`` of each other. A CAV's conflict area is the first one on its path
-that it shares with another CAV of the episode (else the first vehicle-vehicle area on
-its path, else its first area of any kind). Movements are drawn by the site's route
-weights, each after the first among the routes that conflict with one already drawn
-where there is such a route, so CAVs meet at the junction rather than pass each other by, and
-with a weight divided by (1 + CAVs already on its start lane)^2, so that they come from
-different approaches where the site has them.
-CAVs on the same lane keep a safe headway (length, standstill gap and time headway at
-their speed) by starting the follower further back, which can push its arrival past the
-spread. Background HDVs and cyclists too close to a placement (they would make the
-insertion unsafe or brake the CAV at once) are removed; the demand replaces them at the
-fringe.
+placed so that, driving on at that speed (slowing only to a later lane's lower limit),
+they would reach their conflict areas within ``arrival_spread_s`` of each other. Only
+routes whose path enters the service area take part, and only the conflict areas the
+path meets inside it count. A CAV's conflict area is where it first meets another CAV of
+the episode: the first vehicle conflict area they share, or, on a merge by lane change
+(an acceleration lane), the start of the first edge they share (else its first vehicle
+area, else its first area of any kind, else the point nearest the RSU). Movements are
+drawn by the site's route weights (with two CAVs or more, among the routes the RSU takes
+over before their first junction where the site has such: on fukuoka a CAV from the south
+is taken over only inside the junction, so its own planner meets the signal first), each after the first among the routes that meet one
+already drawn (the first among those that meet some route), and among those on a lane
+with room for one more CAV within the spread at the safe headway, where there are such
+routes, with a weight divided by (1 + CAVs already on its start lane)^2, so that they
+come from different approaches where the site has them. CAVs on the same lane keep a
+safe headway (length, standstill gap and time headway at their speed) by starting the
+follower further back.
+
+The plan is kept, not only made: until the RSU takes a CAV over (its first command, see
+:meth:`~v2i2v.sim.cosim.CoSimulation.cruise`), it drives at its planned speed with car
+following only (:meth:`ArrivalPlanner.cruise_speed`, SUMO's Krauss safe speed to the
+road user ahead on its path), not with the onboard planner, whose gap acceptance would
+yield to the other CAVs at a junction it is still 25-50 m from, nor with SUMO's own
+driver, which would brake it for a stop sign or a red light inside the zone; both are
+the RSU's to handle once it is inside. Off its start lane, or a braking distance short of
+a junction that comes before the zone (:meth:`ArrivalPlanner.may_cruise`), the onboard
+planner drives it on. Background vehicles that would hold a CAV up before its
+conflict area (on its path from a headway behind its start to the area: a queue at a
+stop line, a slower car) are removed at the placement; the demand replaces them at the
+fringe. Measured (``V2IParallelEnv.arrival_at_takeover_s``: the takeover time plus the
+time from where it was taken over at its speed, what the placement controls; the policy
+drives after it), the realised arrivals of 4-CAV episodes fall within the 3 s spread in
+20 of 20 seeds on tokushima, campus and hyogo and 19 of 20 on fukuoka; with the onboard
+planner on the approach, 1 of 6 on tokushima.
 """
 
 from __future__ import annotations
@@ -28,7 +48,10 @@ import numpy as np
 from v2i2v.config import ConfigError, from_dict
 from v2i2v.controllers.autoware import AutowareParams
 from v2i2v.env.paths import SiteGeometry
+from v2i2v.sites.conflicts import LanePath
 from v2i2v.sites.site import Route, Site
+from v2i2v.sim.simulation import Simulation
+from v2i2v.world import Kind, RoadUsers
 
 MANEUVERS = ("left", "straight", "right")
 RING_MARGIN_M = 2.0
@@ -117,6 +140,19 @@ class _Approach:
     vehicle_areas: frozenset[int]  # those between vehicle movements
     starts: tuple[float, ...]  # path distance of each lane's start [m]
     speeds: tuple[float, ...]  # speed on each lane: its limit, capped by the start speed [m/s]
+    path: LanePath  # the lanes from the start lane on
+    centre_s: float  # path distance of the point nearest the RSU [m]
+    zone_s: float  # path distance where the path enters the service area [m]
+
+    def free_flow_s(self, s_from: float, s_to: float, speed_mps: float) -> float:
+        """Time [s] from path distance ``s_from`` to ``s_to`` holding ``speed_mps`` on the lane it
+        is on, then each later lane's limit where that is lower (the plan's speed model)."""
+        t = 0.0
+        for a, b, limit in zip(self.starts, (*self.starts[1:], np.inf), self.path.speeds):
+            lo, hi = max(a, s_from), min(b, s_to)
+            if hi > lo:
+                t += (hi - lo) / max(speed_mps if a <= s_from else min(speed_mps, limit), 0.1)
+        return t
 
     def beyond_lane_s(self, s_to: float) -> float:
         """Time [s] from the end of the start lane to path distance ``s_to`` at the lanes' speeds
@@ -155,41 +191,89 @@ class ArrivalPlanner:
             return None
         lp = path.lanes
         s = np.arange(0.0, path.length_m, 0.5)
-        inside = np.flatnonzero([np.linalg.norm(path.point(x) - self.centre) <= self.ring_m for x in s])
-        ring_s = float(s[inside[0]]) if len(inside) else path.length_m
+        d = np.array([np.linalg.norm(path.point(x) - self.centre) for x in s])
+        zone = s[d <= self.site.config.rsu.service_radius_m]
+        if not len(zone):
+            return None  # the RSU never controls a CAV on this route
+        ring_s = float(s[np.argmax(d <= self.ring_m)])
         cav = self.site.config.cav
         speed = min(lp.speeds[0], cav.max_speed_mps) * cav.speed_factor
         kinds = self.geometry.conflicts.areas
-        areas = {int(k): float(a) for k, a, _ in lp.areas}
+        # the areas the RSU handles: those the path meets inside the service area
+        areas = {int(k): float(a) for k, a, b in lp.areas if a <= zone[-1] and b >= zone[0]}
         lane_end = lp.starts[1] if len(lp.starts) > 1 else lp.length_m
         return _Approach(route, lp.lanes[0], lp.scales[0], float(lane_end), ring_s, float(speed), areas,
                          frozenset(k for k in areas if kinds[k].kind != "pedestrian"), tuple(lp.starts),
-                         tuple(min(v, speed) for v in lp.speeds))
+                         tuple(min(v, speed) for v in lp.speeds), lp, float(s[np.argmin(d)]), float(zone[0]))
 
-    def movements(self, routes: Sequence[Route], n: int, rng: np.random.Generator) -> list[Route]:
-        """``n`` routes by weight, each after the first among those conflicting with one drawn."""
+    def arrival_after(self, placement: Placement, lane: str, lane_pos_m: float, speed_mps: float) -> float | None:
+        """Time [s] a CAV of ``placement`` now at ``lane_pos_m`` on ``lane`` at ``speed_mps`` needs
+        to its conflict area in the plan's speed model (0 if it is past the area's start); None
+        if the lane is not on its path."""
+        ap = self.approach(placement.route)
+        s = ap.path.lane_s(lane, lane_pos_m)
+        if s is None:
+            return None
+        return ap.free_flow_s(s, placement.conflict_s, speed_mps)
+
+    def movements(self, routes: Sequence[Route], n: int, rng: np.random.Generator,
+                  spread_s: float = np.inf) -> list[Route]:
+        """``n`` routes by weight (of the routes whose path enters the service area; for ``n`` > 1
+        of those that enter it before their first junction, where there are such), each after
+        the first among those conflicting with one drawn (the first, when ``n`` > 1, among those
+        that conflict with some route), and among those on a lane with room for one more CAV within ``spread_s`` at the safe
+        headway where there are such routes."""
         routes = [r for r in routes if self.approach(r) is not None]
         if not routes:
             raise ValueError(f"site {self.site.name!r}: no CAV route has a path in the net")
+        if n > 1:  # the plan holds for CAVs taken over before their junction (not fukuoka's from the south)
+            routes = [r for r in routes if self.approach(r).zone_s <= self.approach(r).lane_end_s] or routes
+        meets = {(a.id, b.id): self.meeting_s(self.approach(a), self.approach(b)) is not None
+                 for a in routes for b in routes}
+        # with two CAVs or more, the first is on a route that some other route meets
+        meeting = [r for r in routes if any(meets[r.id, o.id] for o in routes)]
         chosen: list[Route] = []
         for _ in range(n):
-            taken = set().union(*(self.approach(r).vehicle_areas for r in chosen)) if chosen else set()
-            pool = [r for r in routes if self.approach(r).vehicle_areas & taken] or routes
-            # a lane that already has CAVs is less likely: a queue on one lane spreads the arrivals
+            pool = ([r for r in routes if any(meets[r.id, c.id] for c in chosen)]
+                    or (meeting if n > 1 else []) or routes)
             queued = [sum(self.approach(c).lane == self.approach(r).lane for c in chosen) for r in pool]
+            room = [q * self._headway(self.approach(r)) <= spread_s + 1e-9 for r, q in zip(pool, queued)]
+            if any(room):
+                pool, queued = [r for r, ok in zip(pool, room) if ok], [q for q, ok in zip(queued, room) if ok]
+            # a lane that already has CAVs is less likely: a queue on one lane spreads the arrivals
             w = np.array([r.weight / (1 + q) ** 2 for r, q in zip(pool, queued)], dtype=float)
             chosen.append(pool[int(rng.choice(len(pool), p=w / w.sum()))])
         return chosen
+
+    @staticmethod
+    def meeting_s(ap: _Approach, other: _Approach) -> float | None:
+        """Path distance [m] along ``ap`` where a CAV on it meets one on ``other``: the start of
+        the first vehicle conflict area they share, else (a merge by lane change, as on an
+        acceleration lane) the start of the first edge they share, if they come from different
+        edges; None if they do not meet."""
+        shared = ap.vehicle_areas & other.vehicle_areas
+        if shared:
+            return min(ap.areas[k] for k in shared)
+        edge = lambda lane: lane.rpartition("_")[0]  # noqa: E731
+        if edge(ap.lane) == edge(other.lane):
+            return None
+        theirs = {edge(lane) for lane in other.path.lanes if not lane.startswith(":")}
+        return next((s for lane, s in zip(ap.path.lanes, ap.path.starts)
+                     if not lane.startswith(":") and edge(lane) in theirs), None)
+
+    def _headway(self, ap: _Approach) -> float:
+        """Safe time headway [s] of a CAV behind another on ``ap``'s start lane, front to front."""
+        cav = self.site.config.cav
+        return (cav.length_m + cav.min_gap_m) / ap.speed_mps + self.headway_s
 
     def place(self, routes: Sequence[Route], spread_s: float, rng: np.random.Generator) -> list[Placement]:
         """Start positions and speeds of CAVs on ``routes`` (one each) for arrivals within ``spread_s``."""
         aps = [self.approach(r) for r in routes]
         conflict = []
         for i, ap in enumerate(aps):
-            others = set().union(*(a.vehicle_areas for j, a in enumerate(aps) if j != i)) if len(aps) > 1 else set()
-            shared = [ap.areas[k] for k in ap.vehicle_areas & others]
-            fallback = [ap.areas[k] for k in ap.vehicle_areas] or list(ap.areas.values()) or [ap.ring_s + self.ring_m]
-            conflict.append(min(shared or fallback))
+            met = [m for j, other in enumerate(aps) if j != i if (m := self.meeting_s(ap, other)) is not None]
+            fallback = [ap.areas[k] for k in ap.vehicle_areas] or list(ap.areas.values()) or [ap.centre_s]
+            conflict.append(min(met or fallback))
         offset = self._offsets(aps, spread_s, rng)
         # time to the conflict area: on the start lane at the start speed, then at the lanes' limits
         inner = [ap.beyond_lane_s(c) for ap, c in zip(aps, conflict)]
@@ -216,29 +300,81 @@ class ArrivalPlanner:
         """Each CAV's planned arrival after the first [s]: uniform within the spread, except that
         CAVs on one lane arrive a safe headway apart (uniform over the orders that allow it; one
         after the other at the headway where the spread is too short for them)."""
-        cav = self.site.config.cav
         offset = np.zeros(len(aps))
         for lane in dict.fromkeys(ap.lane for ap in aps):
             on = [i for i, ap in enumerate(aps) if ap.lane == lane]
-            heads = [(cav.length_m + cav.min_gap_m) / aps[i].speed_mps + self.headway_s for i in on[1:]]
+            heads = [self._headway(aps[i]) for i in on[1:]]
             slack = max(spread_s - sum(heads), 0.0)
             draws = np.sort(rng.uniform(0.0, slack, len(on))) if slack > 0 else np.zeros(len(on))
             offset[on] = draws + np.concatenate([[0.0], np.cumsum(heads)])
         return offset
 
-    def clear(self, api: Any, placements: Sequence[Placement], keep: set[str] = frozenset()) -> list[str]:
-        """Remove the vehicles (not in ``keep``) that block a placement: on its lane from a
-        headway behind it to a headway ahead of it; returns their ids."""
+    def may_cruise(self, placement: Placement, lane: str, lane_pos_m: float, speed_mps: float) -> bool:
+        """Whether a CAV of ``placement`` at ``lane_pos_m`` on ``lane`` at ``speed_mps`` (not yet
+        under the RSU) may go on cruising: on its start lane, and, where its path enters the
+        service area only after the junction at the lane's end (an RSU off the corner), still
+        farther from that junction than its reaction and comfortable braking distance, so
+        that the onboard planner gets it in time to stop for a signal or a foe there."""
+        ap = self.approach(placement.route)
+        if lane != placement.lane:
+            return False
+        if ap.zone_s <= ap.lane_end_s:
+            return True  # taken over before the junction
         cav = self.site.config.cav
-        removed = []
+        brake = speed_mps * cav.tau_s + speed_mps**2 / (2.0 * cav.decel_mps2)
+        return ap.lane_end_s - lane_pos_m * ap.scale > brake + RING_MARGIN_M
+
+    def cruise_speed(self, placement: Placement, users: RoadUsers, row: int,
+                     by_lane: Mapping[str, Sequence[int]] | None = None) -> float:
+        """Speed [m/s] of an episode CAV (row ``row`` of ``users``) on its approach: its planned
+        speed, or less behind a slower road user on its path, by SUMO's own car-following model
+        (Krauss' safe speed with the CAV type's reaction time, deceleration and standstill gap).
+        ``by_lane``: the rows of ``users`` on each lane (made here if left out)."""
+        lanes = users.lane
+        path = self.approach(placement.route).path
+        s_front = path.lane_s(lanes[row], float(users.lane_pos[row])) if lanes else None
+        if s_front is None:
+            return placement.speed_mps
+        if by_lane is None:
+            by_lane = rows_by_lane(users)
+        rear, v_leader = np.inf, 0.0
+        for lane, start, scale in zip(path.lanes, path.starts, path.scales):
+            if start > rear:
+                break  # lanes further on cannot hold a nearer leader
+            for j in by_lane.get(lane, ()):
+                s = start + float(users.lane_pos[j]) * scale - float(users.length[j])
+                if j != row and s_front < s < rear:
+                    rear, v_leader = s, float(users.speed[j])
+        if rear == np.inf:
+            return placement.speed_mps
+        cav = self.site.config.cav
+        b, tau = cav.decel_mps2, cav.tau_s
+        gap = max(rear - s_front - cav.min_gap_m, 0.0)
+        safe = -b * tau + np.sqrt((b * tau) ** 2 + v_leader**2 + 2.0 * b * gap)
+        return float(min(placement.speed_mps, safe))
+
+    def clear(self, sim: Simulation, users: RoadUsers, placements: Sequence[Placement]) -> list[str]:
+        """Remove the vehicles of snapshot ``users`` that would hold a placed CAV up before its
+        conflict area: on its path from a headway behind its start to the conflict area's start
+        (a queue at the stop line, a slower car ahead); returns their ids."""
+        cav = self.site.config.cav
+        removed: list[str] = []
+        vehicles = [j for j in range(len(users)) if users.kind[j] != Kind.PEDESTRIAN] if users.lane else []
         for p in placements:
+            path = self.approach(p.route).path
             behind = 5.0 + cav.length_m + p.speed_mps * 1.5
-            ahead = cav.min_gap_m + p.speed_mps * 1.5 + 10.0
-            for vid in api.lane.getLastStepVehicleIDs(p.lane):
-                if vid in keep or vid in removed:
-                    continue
-                pos = api.vehicle.getLanePosition(vid)
-                if p.lane_pos_m - behind <= pos <= p.lane_pos_m + ahead:
-                    api.vehicle.remove(vid)
+            for j in vehicles:
+                vid = users.ids[j]
+                s = path.lane_s(users.lane[j], float(users.lane_pos[j]))
+                if s is not None and vid not in removed and p.start_s - behind <= s <= p.conflict_s:
+                    sim.remove_vehicle(vid)
                     removed.append(vid)
         return removed
+
+
+def rows_by_lane(users: RoadUsers) -> dict[str, list[int]]:
+    """The rows of ``users`` on each lane (vehicles; persons are listed by their edge)."""
+    out: dict[str, list[int]] = {}
+    for j, lane in enumerate(users.lane):
+        out.setdefault(lane, []).append(j)
+    return out

@@ -5,7 +5,13 @@ site (HDVs, pedestrians and cyclists in steady flow, :mod:`v2i2v.env.warmstart`)
 the episode's N CAVs just outside the RSU's observe ring so that they reach their conflict
 areas together (:mod:`v2i2v.env.episodes`; N from ``options={"n_cavs": N}``, else the
 config's ``n_cavs``, else N ~ U{1..N_max}), and runs on until the first CAV is taken over:
-the episode clock starts at that first decision. ``reset(options=...)`` is checked against
+the episode clock starts at that first decision. Until its takeover each CAV of the
+episode cruises at its planned speed with car following only; :attr:`planned_arrival_s`
+and :attr:`arrival_at_takeover_s` (the takeover time plus the time from there to its
+conflict area at its speed) hold, per CAV, the planned and the realised arrival, and
+:attr:`takeover_s` when it became an agent. The co-simulation runs without its passage
+tracker (``RunConfig.track_passages`` False): the env computes its own reward, and
+SUMO's collisions still come to it as "collision" events. ``reset(options=...)`` is checked against
 :class:`~v2i2v.env.episodes.EpisodeOptions` (``n_cavs``, ``arrival_spread_s``,
 ``movements``, ``hdv_density``, ``pedestrian_rate``, ``careless_share``).
 
@@ -57,9 +63,11 @@ from v2i2v.controllers.base import Command
 from v2i2v.env.actions import ExternalController, accel_of, is_lefthand, lane_change_of, lateral_intent, lateral_of
 from v2i2v.config import ConfigError
 from v2i2v.env.config import EnvConfig
-from v2i2v.env.episodes import ArrivalPlanner, EpisodeOptions, Placement, movement_routes, parse_options
+from v2i2v.env.episodes import (
+    ArrivalPlanner, EpisodeOptions, Placement, movement_routes, parse_options, rows_by_lane,
+)
 from v2i2v.env.observation import N_FEATURES, Observation, distance_to_destination, observe
-from v2i2v.env.paths import SiteGeometry, signal_states
+from v2i2v.env.paths import SiteGeometry
 from v2i2v.env.reward import TERMS, pair_ttcs, reward_terms
 from v2i2v.env.warmstart import PoolSpec, WarmStartPool, warm_up
 from v2i2v.sim.cosim import CoSimulation, RunConfig
@@ -81,6 +89,7 @@ class V2IParallelEnv(ParallelEnv):
             site=str(site.folder), step_length_s=cfg.step_length_s, decision_interval_s=cfg.decision_interval_s,
             radius_m=cfg.radius_m, downlink=ChannelConfig(delay_s=cfg.delay_s, hold_s=cfg.downlink_hold_s),
             perception=PerceptionConfig(enabled=cfg.perception), sumo_options=list(cfg.sumo_options),
+            track_passages=False,  # the env computes its own reward; collisions still come as events
         )
         self.controller = ExternalController()
         self.cosim = CoSimulation(run, site=site, controller=self.controller)
@@ -159,11 +168,16 @@ class V2IParallelEnv(ParallelEnv):
             warm_up(sim, demand, cfg.warmup_s)
         self.warm_state = k if state is not None else None
         spread = cfg.arrival_spread_s if opts.arrival_spread_s is None else opts.arrival_spread_s
-        placements = self.arrivals.place(self.arrivals.movements(routes, int(n_cavs), rng), spread, rng)
-        self.removed_for_placement = self.arrivals.clear(sim.api, placements)
+        placements = self.arrivals.place(self.arrivals.movements(routes, int(n_cavs), rng, spread), spread, rng)
+        self.removed_for_placement = self.arrivals.clear(sim, self.cosim.users, placements)
         self.placements: dict[str, Placement] = {
             demand.add_cav(p.route, int(p.lane.rpartition("_")[2]), p.lane_pos_m, p.speed_mps): p
             for p in placements}
+        for vid, p in self.placements.items():
+            self.cosim.cruise(vid, p.speed_mps)  # car following only until the RSU takes it over
+        self._cruise_mps = {v: p.speed_mps for v, p in self.placements.items()}  # last speed set [m/s]
+        # SUMO inserts the CAVs in the next step, where the plan's clock starts
+        self.planned_arrival_s = {v: sim.time_s + cfg.step_length_s + p.arrival_s for v, p in self.placements.items()}
         self.cosim.users = sim.road_users()
         self.episode_cavs = sorted(self.placements)
         self.possible_agents = list(self.episode_cavs)
@@ -176,11 +190,14 @@ class V2IParallelEnv(ParallelEnv):
         self.end_reason = None
         self.t_placed = sim.time_s
         self.t_first_decision = None
+        self.takeover_s: dict[str, float] = {}
+        self.arrival_at_takeover_s: dict[str, float] = {}
         self._events_seen = len(self.cosim.events)
         self.last_terms = dict.fromkeys(TERMS, 0.0)
         entering = self._run_until_agents()
         self.t_first_decision = sim.time_s  # the episode clock starts here
         self.agents = sorted(entering)
+        self._taken_over(self.agents)
         obs = self._observe(self.agents)
         self.prev_to_go = self._to_go(self.agents)
         return obs, {a: {} for a in self.agents}
@@ -247,6 +264,7 @@ class V2IParallelEnv(ParallelEnv):
 
         stay = [v for v in acting if v not in ended]
         entering = [] if self.over else sorted(self._entering(set(stay)))
+        self._taken_over(entering)
         returned = sorted(set(acting) | set(entering))
         obs = self._observe(returned)
 
@@ -281,6 +299,7 @@ class V2IParallelEnv(ParallelEnv):
             # every agent left but the episode goes on: run to the next takeover; the newcomers'
             # first observation is from then, the leavers' final one from the end of this decision
             entering = sorted(self._run_until_agents())
+            self._taken_over(entering)
             late = self._observe(entering)
             self.prev_to_go.update(self._to_go(entering))
             for vid in entering:
@@ -309,9 +328,47 @@ class V2IParallelEnv(ParallelEnv):
     def _entering(self, stay: set[str]) -> set[str]:
         return (self._zone_cavs() & set(self.episode_cavs)) - self.through - stay
 
+    def _cruise(self) -> None:
+        """Set the speed of each episode CAV still on its approach (car following only, see
+        :mod:`v2i2v.env.episodes`); the co-simulation ends an approach at the RSU's first command."""
+        cruising = self.cosim.cruising
+        if not cruising:
+            return
+        users = self.cosim.users
+        rows, by_lane = users.index(), rows_by_lane(users)
+        for vid in sorted(cruising):
+            if vid not in rows or vid not in self.placements:
+                continue
+            p, i = self.placements[vid], rows[vid]
+            if vid not in self.cosim.zone.controlled and not self.arrivals.may_cruise(
+                    p, users.lane[i], float(users.lane_pos[i]), float(users.speed[i])):
+                cruising.discard(vid)  # short of a junction outside the zone: the onboard planner drives on
+                continue
+            v = self.arrivals.cruise_speed(p, users, rows[vid], by_lane)
+            if abs(v - self._cruise_mps.get(vid, -1.0)) > 1e-3:  # SUMO holds a set speed till changed
+                self.cosim.cruise(vid, v)
+                self._cruise_mps[vid] = v
+
+    def _taken_over(self, vids: list[str]) -> None:
+        """Record when each of ``vids`` became an agent and when, holding its speed (the plan's
+        speed model), it would reach its conflict area: the realised arrivals the placement
+        aimed at (:attr:`arrival_at_takeover_s`)."""
+        users = self.cosim.users
+        rows = users.index()
+        for vid in vids:
+            i = rows.get(vid)
+            if i is None or vid not in self.placements:
+                continue
+            self.takeover_s[vid] = t = users.time_s
+            left = self.arrivals.arrival_after(self.placements[vid], users.lane[i] if users.lane else "",
+                                               float(users.lane_pos[i]), float(users.speed[i]))
+            if left is not None:
+                self.arrival_at_takeover_s[vid] = t + left
+
     def _advance(self) -> set[frozenset[str]]:
         """Run one decision interval; the collisions (pairs of road user ids) in it."""
         for _ in range(self.decide_every):
+            self._cruise()
             self.cosim.step()
         events = self.cosim.events
         new = events[self._events_seen:]
@@ -351,7 +408,7 @@ class V2IParallelEnv(ParallelEnv):
         view = self.cosim.view()
         demand = self.cosim.demand
         routes = {v: demand.route_of[v] for v in agents if v in demand.route_of}
-        signals = signal_states(self.cosim.sim.api, self.tls_ids) if self.tls_ids else {}
+        signals = self.cosim.sim.signal_states() if self.tls_ids else {}
         o = observe(view, agents, routes, self.geometry, self.config.observation, signals)
         self.last_observation = o
         mask = o.mask.astype(np.int8)
@@ -364,11 +421,21 @@ class V2IParallelEnv(ParallelEnv):
         return out
 
     def _to_go(self, agents: list[str]) -> dict[str, float]:
-        """Each agent's distance to its destination [m], from the ground truth."""
+        """Each agent's distance to its destination [m], from the ground truth (as
+        :func:`~v2i2v.env.observation.distance_to_destination`, which it calls only for a CAV
+        off its path's lanes: on them the lane position gives it without the lateral offset)."""
         users, routes = self.cosim.users, self.cosim.demand.route_of
+        rows = users.index()
         out = {}
         for vid in agents:
-            d = distance_to_destination(users, vid, routes[vid], self.geometry) if vid in routes else None
+            i = rows.get(vid)
+            if i is None or vid not in routes:
+                continue
+            lane = users.lane[i] if users.lane else ""
+            path = self.geometry.path(routes[vid], lane or None)
+            s = path.lane_s(lane, float(users.lane_pos[i])) if path is not None and lane else None
+            d = max(path.length_m - s, 0.0) if s is not None else distance_to_destination(
+                users, vid, routes[vid], self.geometry)
             if d is not None:
                 out[vid] = d
         return out

@@ -137,10 +137,9 @@ class WarmStartPool:
 
 def warm_up(sim: Simulation, demand: Demand, until_s: float) -> None:
     """Step bare SUMO and the demand (no twin, no controller) until ``until_s`` [s]."""
-    api = sim.api
     while sim.time_s < until_s - 1e-6:
         sim.step()
-        present = set(api.vehicle.getIDList()) | set(api.simulation.getPendingVehicles())
+        present = set(sim.vehicle_ids()) | set(sim.pending_vehicle_ids())
         demand.update([v for v in demand.alive if v not in present])
 
 
@@ -157,9 +156,8 @@ def make_states(site: Site, spec: PoolSpec, folder: Path) -> list[dict[str, Any]
         demand.install()
         for k, t in enumerate(spec.times_s()):
             warm_up(sim, demand, t)
-            sim.api.simulation.saveState(str(folder / f"state_{k}.xml"))
-            counts.append({"time_s": sim.time_s, "vehicles": len(sim.api.vehicle.getIDList()),
-                           "persons": len(sim.api.person.getIDList())})
+            sim.save_state(folder / f"state_{k}.xml")
+            counts.append({"time_s": sim.time_s, "vehicles": len(sim.vehicle_ids()), "persons": len(sim.person_ids())})
     finally:
         sim.close()
     return counts

@@ -37,6 +37,12 @@ Definitions (paths in :mod:`v2i2v.metrics.paths`, the projection along them in
 - Conflict type (:data:`~v2i2v.metrics.projection.CONFLICT_TYPES`): with a
   pedestrian, with a cyclist, else rear-end, merging or crossing from the two
   paths (:func:`~v2i2v.metrics.projection.encounter_type`).
+- Braking gate (``braking_gate``, on by default): a merging or crossing pair
+  below ``ttc_conflict_s`` counts (and its TTC is kept, for ``min_ttc_s`` and
+  DRAC) only if it is on a collision course with the decelerations under way
+  (:func:`~v2i2v.metrics.projection.braking_contact`), as SUMO's SSM device
+  decides crossing and merging conflicts; otherwise its TTC is ``inf``.
+  Rear-end pairs are not gated (nor in SSM).
 - DRAC of a pair: closing_speed^2 / (2 gap) (gap between footprints, centre
   closing speed with each velocity along its path), for a pair on a collision
   course along the paths: closing and with a finite TTC (with
@@ -72,7 +78,7 @@ import shapely
 from v2i2v.metrics.geometry import drac, pair_closing_speed, pair_gap, pairwise_gap
 from v2i2v.metrics.paths import Path, RoutePaths, straight_path
 from v2i2v.metrics.pet import PetTracker
-from v2i2v.metrics.projection import CONFLICT_TYPES, Projection, encounter_type, path_ttc, project
+from v2i2v.metrics.projection import CONFLICT_TYPES, Projection, braking_contact, encounter_type, path_ttc, project
 from v2i2v.sim.simulation import Collision
 from v2i2v.world import Kind, RoadUsers, footprints
 
@@ -96,6 +102,7 @@ class MetricsConfig:
     ped_yield_approach_m: float = 1.5  # a pedestrian on a walking area this close to a crosswalk is about to enter it [m]
     pet_window_s: float = 10.0  # only an exit and an entry this close in time make a PET [s]
     drac_collision_course: bool = True  # DRAC only for closing pairs with a finite TTC [-]
+    braking_gate: bool = True  # a merging or crossing pair below ttc_conflict_s counts only if on a collision course with the braking under way (as SSM) [-]
 
     def __post_init__(self) -> None:
         for name in ("ttc_conflict_s", "range_m", "ttc_horizon_s", "ttc_sample_s", "ped_stop_search_m",
@@ -313,22 +320,28 @@ class PassageTracker:
 
     # -- one step of the open passages -----------------------------------------------------------
 
-    def _path_of(self, users: RoadUsers, row: int) -> tuple[Path, float]:
-        """Road user ``row``'s path and the arc length of its front on it."""
-        is_person = users.kind[row] == Kind.PEDESTRIAN
-        lane = users.lane[row] if users.lane else ""
-        path = None
-        if self.paths is not None and lane:
-            path = self.paths.path(users.ids[row], bool(is_person), lane, float(users.heading[row]))
-        if path is None:
-            return straight_path(users.xy[row], float(users.heading[row])), float(users.length[row]) / 2.0
-        return path, path.front_s(float(users.lane_pos[row]), float(users.length[row]), bool(is_person))
-
     def _projection(self, users: RoadUsers, rows: np.ndarray) -> tuple[Projection, list[Path]]:
-        placed = [self._path_of(users, r) for r in rows.tolist()]
-        paths = [p for p, _ in placed]
-        proj = project(paths, np.array([s for _, s in placed]), users.speed[rows], users.length[rows],
-                       users.width[rows], users.xy[rows], users.heading[rows], self.config.ttc_horizon_s)
+        """Road users ``rows`` placed on their paths (straight along the heading where none is known)."""
+        is_person = users.kind[rows] == Kind.PEDESTRIAN
+        lanes = [users.lane[r] for r in rows.tolist()] if users.lane else [""] * len(rows)
+        paths: list[Path | None] = [None] * len(rows)
+        if self.paths is not None:
+            ids, heading = users.ids, users.heading
+            paths = [self.paths.path(ids[r], person, lane, float(heading[r])) if lane else None
+                     for r, person, lane in zip(rows.tolist(), is_person.tolist(), lanes)]
+        known = np.array([p is not None for p in paths], dtype=bool)
+        for k in (~known).nonzero()[0].tolist():
+            paths[k] = straight_path(users.xy[rows[k]], float(users.heading[rows[k]]))
+        length = users.length[rows]
+        # the front's arc length: SUMO places vehicles by their front bumper, persons by their centre
+        factor = np.array([p.lane_geom_factor for p in paths])
+        reverse = np.array([p.reverse for p in paths], dtype=bool)
+        lane_len = np.array([p.lane_length_m for p in paths]) * factor
+        s = users.lane_pos[rows] * factor if len(users.lane_pos) else np.zeros(len(rows))
+        s = np.where(reverse, lane_len - s, s) + np.where(is_person, length / 2.0, 0.0)
+        s_front0 = np.where(known, s, length / 2.0)  # a straight path's 0 is the centre now
+        proj = project(paths, s_front0, users.speed[rows], length, users.width[rows], users.xy[rows],
+                       users.heading[rows], self.config.ttc_horizon_s, accel=users.accel[rows])
         return proj, paths
 
     def _update_ego(self, users: RoadUsers, fp: np.ndarray, ego: list[tuple[str, int]], t: float,
@@ -351,10 +364,16 @@ class PassageTracker:
         in_zone, in_scope = dist <= self.zone_radius_m, dist <= self.scope_radius_m
         row_ttc = np.full(e, np.inf)
         step_drac = np.full(e, -np.inf)  # most demanding closing foe
-        pair_ttc = path_ttc(proj, li, lj, cfg.ttc_horizon_s, cfg.ttc_sample_s, cfg.ttc_bisections)
+        # a sampled TTC needs refining only where it may fall below the conflict threshold or the
+        # passage's smallest TTC so far (in scope); elsewhere its sample interval's upper end does
+        min_so_far = np.array([self._passages[vid].min_ttc_s for vid, _ in ego])
+        bound = np.where(in_scope, np.maximum(min_so_far, cfg.ttc_conflict_s), cfg.ttc_conflict_s)
+        pair_ttc = path_ttc(proj, li, lj, cfg.ttc_horizon_s, cfg.ttc_sample_s, cfg.ttc_bisections,
+                            refine_below=bound[pk])
+        pair_type = self._gate(users, proj, pj, li, lj, pair_ttc)
         pair_closing = np.full(len(pk), np.nan)
         if len(pk):
-            _, heading0 = proj.place(np.arange(len(involved)), np.zeros(len(involved)))
+            heading0 = proj.heading0
             vel = users.speed[involved, None] * np.stack([np.cos(heading0), np.sin(heading0)], axis=-1)
             pair_closing = pair_closing_speed(xy[pi], vel[li], xy[pj], vel[lj])
             closing_pair = (pair_closing > 0) & in_scope[pk]
@@ -391,11 +410,26 @@ class PassageTracker:
                 p.drac_sum += drac_k
                 p.drac_steps += 1
                 p.drac_max = drac_k if math.isnan(p.drac_max) else max(p.drac_max, drac_k)
-        self._conflicts(users, fp, proj, pi, pj, li, lj, pair_ttc, pair_closing, t, events)
+        self._conflicts(users, fp, pi, pj, pair_ttc, pair_type, pair_closing, t, events)
 
-    def _conflicts(self, users: RoadUsers, fp: np.ndarray, proj: Projection, pi: np.ndarray, pj: np.ndarray,
-                   li: np.ndarray, lj: np.ndarray, pair_ttc: np.ndarray, pair_closing: np.ndarray, t: float,
-                   events: list[MetricEvent]) -> None:
+    def _gate(self, users: RoadUsers, proj: Projection, pj: np.ndarray, li: np.ndarray, lj: np.ndarray,
+              pair_ttc: np.ndarray) -> dict[int, str]:
+        """The encounter type of each pair below the conflict threshold (by pair index); with
+        ``braking_gate``, a merging or crossing one not on a collision course given the decelerations
+        under way (:func:`~v2i2v.metrics.projection.braking_contact`) gets TTC ``inf`` (in place)."""
+        cfg = self.config
+        below = (pair_ttc < cfg.ttc_conflict_s).nonzero()[0].tolist()
+        types = {q: encounter_type(proj, int(li[q]), int(lj[q]), _foe_kind(users.kind[pj[q]]), float(pair_ttc[q]))
+                 for q in below}
+        gated = [q for q in below if types[q] in ("merging", "crossing")] if cfg.braking_gate else []
+        if gated:
+            g = np.array(gated)
+            course = braking_contact(proj, li[g], lj[g], cfg.ttc_horizon_s, cfg.ttc_sample_s)
+            pair_ttc[g[~course]] = np.inf
+        return types
+
+    def _conflicts(self, users: RoadUsers, fp: np.ndarray, pi: np.ndarray, pj: np.ndarray, pair_ttc: np.ndarray,
+                   pair_type: dict[int, str], pair_closing: np.ndarray, t: float, events: list[MetricEvent]) -> None:
         """Open an encounter (one event) for each pair newly below the TTC threshold; end those out of range."""
         ids = users.ids
         if self._encounters:  # an encounter ends when its pair is no longer within range
@@ -407,7 +441,7 @@ class PassageTracker:
             if key in self._encounters:
                 continue
             self._encounters.add(key)
-            ctype = encounter_type(proj, int(li[q]), int(lj[q]), _foe_kind(users.kind[b]), float(pair_ttc[q]))
+            ctype = pair_type[q]
             gap_m = float(pair_gap(fp[[a]], fp[[b]])[0])
             self._event(ids[a], ids[b], ctype, float(pair_ttc[q]), gap_m, float(pair_closing[q]), t, events)
 

@@ -12,7 +12,10 @@ experimenter's view, not the twin's):
   connections to the next route edges, through their junction-internal lanes
   (``via`` lanes, chained), so a turning car follows its turn. Where its lane
   has no connection to the next route edge (it has a lane change to make), the
-  connection from the nearest lane of the edge that has one is taken;
+  path ends with that lane (then straight on): where and when the lane change
+  happens is the driver's choice, so it is not predicted; once the vehicle is
+  on the new lane, that lane's path takes over. (SUMO's SSM device does the
+  same: vehicles on adjacent lanes are not in conflict until one changes lane.);
 - a person follows its current lane (sidewalk or crossing) in the direction it
   walks, then straight on; on a walking area (no line to follow) straight
   along its heading.
@@ -25,7 +28,7 @@ the pedestrian-yielding measure).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -33,6 +36,7 @@ import shapely
 from shapely.geometry import LineString
 
 _FAR_M = 1.0e4  # the straight extension beyond a path's ends [m]
+_STRAIGHT_TOL = 1e-6  # |sin| of the angle between segments still counted as one straight line
 
 
 @dataclass(frozen=True)
@@ -55,6 +59,10 @@ class Path:
     lane_geom_factor: float = 1.0  # shape length / SUMO length of the current lane (positions are scaled)
     lane_length_m: float = 0.0  # SUMO length of the current lane [m]
     follow: bool = True  # False for a straight line along the heading (no lane to follow)
+    # (k,) int, the straight run of the segment that starts at each point (the last point: its segment's):
+    # consecutive segments in one direction share a run, so a stretch of the path is straight when its
+    # two ends lie on one run
+    runs: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int), repr=False)
 
     def front_s(self, lane_pos_m: float, length_m: float, is_person: bool) -> float:
         """Arc length of the front of a road user at SUMO lane position ``lane_pos_m``.
@@ -79,13 +87,30 @@ def polyline_path(points: np.ndarray, **fields: Any) -> Path:
     d1 = (pts[-1] - pts[-2]) / np.linalg.norm(pts[-1] - pts[-2])
     xy = np.concatenate([pts[:1] - _FAR_M * d0, pts, pts[-1:] + _FAR_M * d1])
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(xy, axis=0), axis=1))]) - _FAR_M
-    return Path(xy=xy, s=s, **fields)
+    return Path(xy=xy, s=s, runs=_straight_runs(xy), **fields)
+
+
+def _straight_runs(xy: np.ndarray) -> np.ndarray:
+    """(k,) run of each point's segment: a new run starts where a segment turns from its run's first."""
+    seg = np.diff(xy, axis=0)
+    unit = seg / np.linalg.norm(seg, axis=1, keepdims=True)
+    runs = np.zeros(len(xy), dtype=int)
+    ref, run = unit[0], 0
+    for i, d in enumerate(unit):  # a few dozen segments, once per path
+        if abs(d[0] * ref[1] - d[1] * ref[0]) > _STRAIGHT_TOL or d @ ref < 0:
+            ref, run = d, run + 1
+        runs[i] = run
+    runs[-1] = runs[-2]
+    return runs
 
 
 def straight_path(xy: np.ndarray, heading: float) -> Path:
     """A straight line through ``xy`` along ``heading``, arc length 0 at ``xy`` (translation only)."""
     h = np.array([math.cos(heading), math.sin(heading)])
-    return polyline_path(np.stack([xy, xy + h]), follow=False)
+    xy = np.asarray(xy, dtype=float).reshape(2)
+    # polyline_path(np.stack([xy, xy + h])) built directly (one per unknown path and step)
+    return Path(xy=xy + np.array([-_FAR_M, 0.0, 1.0, 1.0 + _FAR_M])[:, None] * h,
+                s=np.array([-_FAR_M, 0.0, 1.0, 1.0 + _FAR_M]), runs=np.zeros(4, dtype=int), follow=False)
 
 
 class RoutePaths:
@@ -93,9 +118,8 @@ class RoutePaths:
 
     ``net`` is the site's sumolib net (internal lanes and crossings
     included); ``sim`` the :class:`~v2i2v.sim.simulation.Simulation` (started
-    by the time paths are asked for), whose ``api`` is read for routes
-    (``vehicle.getRoute``, ``vehicle.getRouteIndex``) when a vehicle enters a
-    lane; ``length_m`` how far ahead a vehicle path reaches.
+    by the time paths are asked for), asked for a vehicle's route
+    (``route_edges``, ``route_index``) when it enters a lane; ``length_m`` how far ahead a vehicle path reaches.
     """
 
     def __init__(self, net: Any, sim: Any, length_m: float = 250.0) -> None:
@@ -103,6 +127,7 @@ class RoutePaths:
         self.sim = sim
         self.length_m = float(length_m)
         self._cache: dict[str, tuple[tuple[str, bool], Path | None]] = {}
+        self._direction: dict[str, tuple[float, float]] = {}  # lane -> its shape's end minus its start
         self.crosswalks = tuple(
             Crosswalk(lane.getID(), LineString(lane.getShape()).buffer(lane.getWidth() / 2.0, cap_style="flat"))
             for edge in net.getEdges(withInternal=True) if edge.getFunction() == "crossing"
@@ -144,8 +169,10 @@ class RoutePaths:
     def _walks_backwards(self, lane_id: str, heading: float) -> bool:
         if lane_id.startswith(":") and "_w" in lane_id:
             return False  # a walking area has no direction
-        shape = np.asarray(self._lane(lane_id).getShape(), dtype=float)
-        d = shape[-1] - shape[0]
+        d = self._direction.get(lane_id)
+        if d is None:
+            shape = np.asarray(self._lane(lane_id).getShape(), dtype=float)
+            d = self._direction[lane_id] = tuple((shape[-1] - shape[0]).tolist())
         return bool(d[0] * math.cos(heading) + d[1] * math.sin(heading) < 0)
 
     def _person_path(self, lane_id: str, reverse: bool) -> Path | None:
@@ -160,9 +187,8 @@ class RoutePaths:
                              lane_length_m=lane.getLength())
 
     def _vehicle_path(self, vid: str, lane_id: str) -> Path:
-        api = self.sim.api
-        route = api.vehicle.getRoute(vid)
-        index = api.vehicle.getRouteIndex(vid)
+        route = self.sim.route_edges(vid)
+        index = self.sim.route_index(vid)
         ahead = list(route[index + 1:]) if index >= 0 else []
         lane = self._lane(lane_id)
         lanes, shapes, total = [lane_id], [np.asarray(lane.getShape(), dtype=float)], _shape_length(lane.getShape())
@@ -192,14 +218,7 @@ class RoutePaths:
             return None
         target = ahead[0]
         conns = [c for c in lane.getOutgoing() if c.getTo().getID() == target]
-        if not conns:  # a lane change still to make: the nearest lane of the edge that has the connection
-            here = lane.getIndex()
-            others = sorted(lane.getEdge().getLanes(), key=lambda ln: abs(ln.getIndex() - here))
-            for other in others:
-                conns = [c for c in other.getOutgoing() if c.getTo().getID() == target]
-                if conns:
-                    break
-        if not conns:
+        if not conns:  # a lane change still to make: where and when is the driver's choice, not predicted
             return None
         via = conns[0].getViaLaneID()
         return self._lane(via) if via else conns[0].getToLane()
@@ -220,8 +239,7 @@ def _with_crosswalks(path: Path, paths: RoutePaths) -> Path:
             found.append((paths.crosswalks[k].lane_id, float(entry + path.s[1])))
     if not found:
         return path
-    return Path(xy=path.xy, s=path.s, lanes=path.lanes, reverse=path.reverse, crosswalks=tuple(sorted(found, key=lambda c: c[1])),
-                lane_geom_factor=path.lane_geom_factor, lane_length_m=path.lane_length_m, follow=path.follow)
+    return replace(path, crosswalks=tuple(sorted(found, key=lambda c: c[1])))
 
 
 def _shape_length(shape: Any) -> float:

@@ -12,10 +12,18 @@ overlap (0 if they overlap now), ``inf`` if never. Where both paths are
 straight over the distance they cover within the horizon, this is the
 translation case, solved exactly (:func:`~v2i2v.metrics.geometry.pair_ttc_and_gap`);
 otherwise the horizon is sampled every ``sample_s`` (bounding circles first,
-then the separating-axis test) and the first overlap refined by bisection to
-``sample_s / 2**iterations``. An overlap shorter than ``sample_s`` can be
+then the separating-axis test) and the first overlap refined to
+``sample_s / 2**iterations`` (the first overlapping sub-sample of the interval). An overlap shorter than ``sample_s`` can be
 missed by the sampling (at 0.1 s: two boxes crossing at a relative speed
 above ~40 m/s).
+
+:func:`braking_contact` is the collision-course test SUMO's SSM device applies
+to crossing and merging encounters: do the footprints still meet when each
+road user that is braking keeps its current deceleration until it stops?
+
+All road users of a step are placed at once: their paths are concatenated
+into one array of arc lengths (row i's shifted by ``i * _ROW_OFFSET_M``), so
+one ``np.interp`` places every user at every sample time, shapes (users, T).
 """
 
 from __future__ import annotations
@@ -35,36 +43,53 @@ CONFLICT_TYPES = ("rear_end", "merging", "crossing", "pedestrian", "cyclist")
 paths that cross; with a pedestrian; with a cyclist."""
 
 _SAME_DIRECTION_RAD = math.radians(30.0)  # boxes closer than this in heading at contact run side by side
-_STRAIGHT_TOL = 1e-6  # |sin| of the angle between segments still counted as one straight line
+# arc-length shift between consecutive rows of the concatenated paths [m]: more than a path's span
+# (its far extensions are 1e4 m each way), small enough to keep float64 positions to ~1e-8 m
+_ROW_OFFSET_M = 1.0e6
 
 
 @dataclass(frozen=True)
 class Projection:
-    """A set of road users (rows) placed on their paths; padded arrays, one row each."""
+    """A set of road users (rows) placed on their paths; their paths concatenated (see the module docstring)."""
 
-    xy: np.ndarray  # (u, k, 2) path points [m]
-    s: np.ndarray  # (u, k) arc length of each point [m]
+    s_cat: np.ndarray  # (N,) arc lengths of every path's points, row i's shifted by i * _ROW_OFFSET_M [m]
+    x_cat: np.ndarray  # (N,) x of those points [m]
+    y_cat: np.ndarray  # (N,) y of those points [m]
     s_front0: np.ndarray  # (u,) arc length of the front now [m]
     speed: np.ndarray  # (u,) speed along the path [m/s]
+    accel: np.ndarray  # (u,) longitudinal acceleration [m/s^2]
     length: np.ndarray  # (u,) footprint length [m]
     width: np.ndarray  # (u,) footprint width [m]
     offset: np.ndarray  # (u,) sideways offset from the path, left positive [m]
     straight: np.ndarray  # (u,) bool, the path is one straight line over what the horizon covers
     lanes: tuple[tuple[str, ...], ...]  # (u,) lanes of each path, current first; () if unknown
+    centre0: np.ndarray  # (u, 2) footprint centre on the path now (= the actual centre) [m]
+    heading0: np.ndarray  # (u,) heading on the path now (the chord rear to front) [rad]
+
+    def point(self, rows: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """(..., 2) points at arc lengths ``s`` (rows.shape + ...) on the paths of users ``rows``."""
+        x, y = self._xy(rows, s)
+        return np.stack([x, y], axis=-1)
+
+    def _xy(self, rows: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        rows = np.asarray(rows)
+        q = np.asarray(s, dtype=float) + (rows * _ROW_OFFSET_M).reshape(rows.shape + (1,) * (np.ndim(s) - rows.ndim))
+        return np.interp(q, self.s_cat, self.x_cat), np.interp(q, self.s_cat, self.y_cat)
+
+    def place_at(self, rows: np.ndarray, ds: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Centres (m, T, 2) and headings (m, T) of users ``rows`` (m,) moved ``ds`` (m, T) along their paths [m]."""
+        s_front = self.s_front0[rows, None] + ds  # (m, T)
+        m, n_t = s_front.shape
+        # front and rear points in one interpolation: (m, 2, T)
+        x, y = self._xy(rows, np.stack([s_front, s_front - self.length[rows, None]], axis=1))
+        return _centre_heading(x[:, 0], y[:, 0], x[:, 1], y[:, 1], self.offset[rows, None])
 
     def place(self, rows: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Centres (..., 2) and headings (...) of users ``rows`` (m,) at times ``t`` (m, T) or (m,) [s]."""
         t = np.asarray(t, dtype=float)
         flat = t.ndim == 1
         t2 = t[:, None] if flat else t
-        s_front = self.s_front0[rows, None] + self.speed[rows, None] * t2  # (m, T)
-        xy, s = self.xy[rows], self.s[rows]
-        front = _point(xy, s, s_front)
-        rear = _point(xy, s, s_front - self.length[rows, None])
-        d = front - rear
-        heading = np.arctan2(d[..., 1], d[..., 0])
-        normal = np.stack([-np.sin(heading), np.cos(heading)], axis=-1)
-        centre = (front + rear) / 2.0 + self.offset[rows, None, None] * normal
+        centre, heading = self.place_at(rows, self.speed[rows, None] * t2)
         return (centre[:, 0], heading[:, 0]) if flat else (centre, heading)
 
     def footprints(self, rows: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -74,35 +99,71 @@ class Projection:
 
 
 def project(paths: Sequence[Path], s_front0: np.ndarray, speed: np.ndarray, length: np.ndarray,
-            width: np.ndarray, centre: np.ndarray, heading: np.ndarray, horizon_s: float) -> Projection:
-    """Place road users on their ``paths``; ``centre`` and ``heading`` (their footprint now) give the offset."""
-    k = max(len(p.xy) for p in paths) if paths else 2
+            width: np.ndarray, centre: np.ndarray, heading: np.ndarray, horizon_s: float,
+            accel: np.ndarray | None = None) -> Projection:
+    """Place road users on their ``paths``; ``centre`` and ``heading`` (their footprint now) give the offset;
+    ``accel`` (default 0) is used only by :func:`braking_contact`."""
     u = len(paths)
-    xy = np.empty((u, k, 2))
-    s = np.empty((u, k))
-    for i, p in enumerate(paths):  # pad by repeating the far end (never reached)
-        n = len(p.xy)
-        xy[i, :n], xy[i, n:] = p.xy, p.xy[-1]
-        s[i, :n], s[i, n:] = p.s, p.s[-1]
+    shift = np.arange(u) * _ROW_OFFSET_M
+    if u:
+        sizes = [len(p.s) for p in paths]
+        s_cat = np.concatenate([p.s for p in paths]) + np.repeat(shift, sizes)
+        xy_cat = np.concatenate([p.xy for p in paths])
+        run_cat = np.concatenate([p.runs for p in paths])
+    else:
+        s_cat, xy_cat, run_cat = np.zeros(0), np.zeros((0, 2)), np.zeros(0, dtype=int)
     s_front0 = np.asarray(s_front0, dtype=float)
     speed = np.maximum(np.asarray(speed, dtype=float), 0.0)
     length, width = np.asarray(length, dtype=float), np.asarray(width, dtype=float)
+    accel = np.zeros(u) if accel is None else np.asarray(accel, dtype=float)
+    proj = Projection(s_cat=s_cat, x_cat=np.ascontiguousarray(xy_cat[:, 0]), y_cat=np.ascontiguousarray(xy_cat[:, 1]),
+                      s_front0=s_front0, speed=speed, accel=accel, length=length, width=width,
+                      offset=np.zeros(u), straight=np.zeros(u, dtype=bool), lanes=tuple(p.lanes for p in paths),
+                      centre0=np.zeros((u, 2)), heading0=np.zeros(u))
+    if not u:
+        return proj
+    rows = np.arange(u)
+    # the path's points at the front now, 0.1 m either side of it, and at the rear: (u, 4)
+    px, py = proj._xy(rows, s_front0[:, None] + np.array([0.0, 0.1, -0.1, 0.0]) - np.array([0, 0, 0, 1.0]) * length[:, None])
     # sideways offset of the actual front from the path's point there
     h = np.asarray(heading, dtype=float)
-    front_now = np.asarray(centre, dtype=float) + np.stack([np.cos(h), np.sin(h)], axis=-1) * (length[:, None] / 2)
-    on_path = _point(xy, s, s_front0[:, None])[:, 0]
-    ahead = _point(xy, s, s_front0[:, None] + 0.1)[:, 0] - _point(xy, s, s_front0[:, None] - 0.1)[:, 0]
-    tangent = ahead / np.maximum(np.linalg.norm(ahead, axis=-1, keepdims=True), 1e-12)
-    rel = front_now - on_path
-    offset = rel[:, 1] * tangent[:, 0] - rel[:, 0] * tangent[:, 1]
-    straight = _straight(xy, s, s_front0 - length, s_front0 + speed * horizon_s)
-    return Projection(xy=xy, s=s, s_front0=s_front0, speed=speed, length=length, width=width,
-                      offset=offset, straight=straight, lanes=tuple(p.lanes for p in paths))
+    centre = np.asarray(centre, dtype=float)
+    fx, fy = centre[:, 0] + np.cos(h) * length / 2, centre[:, 1] + np.sin(h) * length / 2
+    tx, ty = px[:, 1] - px[:, 2], py[:, 1] - py[:, 2]
+    norm = np.maximum(np.hypot(tx, ty), 1e-12)
+    offset = ((fy - py[:, 0]) * tx - (fx - px[:, 0]) * ty) / norm
+    centre0, heading0 = _centre_heading(px[:, :1], py[:, :1], px[:, 3:], py[:, 3:], offset[:, None])
+    # straight: the segments under the rear now and under the front at the horizon lie on one straight run
+    lo = np.searchsorted(s_cat, s_front0 - length + shift, side="right") - 1
+    hi = np.searchsorted(s_cat, s_front0 + speed * horizon_s + shift, side="right") - 1
+    straight = run_cat[lo] == run_cat[hi]
+    return Projection(s_cat=s_cat, x_cat=proj.x_cat, y_cat=proj.y_cat, s_front0=s_front0, speed=speed, accel=accel,
+                      length=length, width=width, offset=offset, straight=straight, lanes=proj.lanes,
+                      centre0=centre0[:, 0], heading0=heading0[:, 0])
+
+
+def _centre_heading(fx: np.ndarray, fy: np.ndarray, rx: np.ndarray, ry: np.ndarray,
+                    offset: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Centres (m, T, 2) and headings (m, T) of boxes with front and rear centre points (fx, fy), (rx, ry)
+    on the path (m, T each), shifted ``offset`` (m, 1) to the left."""
+    dx, dy = fx - rx, fy - ry
+    heading = np.arctan2(dy, dx)
+    norm = np.hypot(dx, dy)
+    norm = np.where(norm > 1e-12, norm, 1.0)
+    centre = np.empty(fx.shape + (2,))
+    centre[..., 0] = (fx + rx) / 2.0 - dy / norm * offset
+    centre[..., 1] = (fy + ry) / 2.0 + dx / norm * offset
+    return centre, heading
 
 
 def path_ttc(proj: Projection, ia: np.ndarray, ib: np.ndarray, horizon_s: float,
-             sample_s: float = 0.1, iterations: int = 8) -> np.ndarray:
-    """(p,) TTC [s] of the pairs (ia[q], ib[q]) of ``proj``'s rows; ``inf`` if no overlap within ``horizon_s``."""
+             sample_s: float = 0.1, iterations: int = 8, refine_below: np.ndarray | None = None) -> np.ndarray:
+    """(p,) TTC [s] of the pairs (ia[q], ib[q]) of ``proj``'s rows; ``inf`` if no overlap within ``horizon_s``.
+
+    ``refine_below`` (p,): a sampled TTC known to be at least ``refine_below[q]``
+    is left unrefined, at the upper end of its sample interval (a caller that
+    only needs values below a bound saves the bisection); None refines all.
+    """
     ia, ib = np.asarray(ia, dtype=int), np.asarray(ib, dtype=int)
     ttc = np.full(len(ia), np.inf)
     if not len(ia):
@@ -111,47 +172,90 @@ def path_ttc(proj: Projection, ia: np.ndarray, ib: np.ndarray, horizon_s: float,
     if both.any():  # the translation case, exactly
         q = both.nonzero()[0]
         rows = np.concatenate([ia[q], ib[q]])
-        centre, heading = proj.place(rows, np.zeros(len(rows)))
-        fp = footprints(centre, heading, proj.length[rows], proj.width[rows])
+        heading = proj.heading0[rows]
+        fp = footprints(proj.centre0[rows], heading, proj.length[rows], proj.width[rows])
         vel = proj.speed[rows, None] * np.stack([np.cos(heading), np.sin(heading)], axis=-1)
         m = len(q)
         ttc[q] = pair_ttc_and_gap(fp[:m], vel[:m], fp[m:], vel[m:], horizon_s, with_gap=False)[0]
     q = (~both).nonzero()[0]
     if len(q):
-        ttc[q] = _sampled_ttc(proj, ia[q], ib[q], horizon_s, sample_s, iterations)
+        below = None if refine_below is None else np.asarray(refine_below, dtype=float)[q]
+        ttc[q] = _sampled_ttc(proj, ia[q], ib[q], horizon_s, sample_s, iterations, below)
     return ttc
 
 
-def _sampled_ttc(proj: Projection, ia: np.ndarray, ib: np.ndarray, horizon_s: float,
-                 sample_s: float, iterations: int) -> np.ndarray:
+def _first_overlap(proj: Projection, ia: np.ndarray, ib: np.ndarray, ds_of) -> tuple[np.ndarray, np.ndarray]:
+    """(first, T): per pair the first sample index at which the footprints overlap (T if none).
+
+    ``ds_of(users)`` gives the (u, T) distances the users have moved at each sample.
+    """
     users = np.unique(np.concatenate([ia, ib]))
-    local = np.searchsorted(users, [ia, ib])  # (2, p) rows of ``users``
-    times = np.arange(0.0, horizon_s + 1e-9, sample_s)  # (T,)
-    centre, heading = proj.place(users, np.broadcast_to(times, (len(users), len(times))))  # (u, T, 2), (u, T)
+    a, b = np.searchsorted(users, ia), np.searchsorted(users, ib)  # rows of ``users``
+    centre, heading = proj.place_at(users, ds_of(users))  # (u, T, 2), (u, T)
+    n_t = heading.shape[1]
     radius = np.hypot(proj.length[users], proj.width[users]) / 2.0  # (u,)
-    a, b = local
     d = centre[a] - centre[b]  # (p, T, 2)
-    near = np.hypot(d[..., 0], d[..., 1]) <= (radius[a] + radius[b])[:, None]
+    reach = (radius[a] + radius[b])[:, None]
+    near = d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1] <= reach * reach  # bounding circles meet
     pk, tk = near.nonzero()
-    first = np.full(len(ia), len(times))
+    first = np.full(len(ia), n_t)
     if len(pk):
         ua, ub = users[a[pk]], users[b[pk]]
         fa = footprints(centre[a[pk], tk], heading[a[pk], tk], proj.length[ua], proj.width[ua])
         fb = footprints(centre[b[pk], tk], heading[b[pk], tk], proj.length[ub], proj.width[ub])
         hit = pair_overlap(fa, fb)
         np.minimum.at(first, pk[hit], tk[hit])
+    return first, n_t
+
+
+def _sampled_ttc(proj: Projection, ia: np.ndarray, ib: np.ndarray, horizon_s: float,
+                 sample_s: float, iterations: int, refine_below: np.ndarray | None = None) -> np.ndarray:
+    times = np.arange(0.0, horizon_s + 1e-9, sample_s)  # (T,)
+    first, n_t = _first_overlap(proj, ia, ib, lambda users: proj.speed[users, None] * times)
     out = np.full(len(ia), np.inf)
-    found = first < len(times)
+    found = first < n_t
     out[found & (first == 0)] = 0.0
     q = (found & (first > 0)).nonzero()[0]
+    if len(q) and refine_below is not None:  # the first overlap lies in (lo, hi]: above the bound, leave it
+        out[q] = times[first[q]]
+        q = q[times[first[q] - 1] < refine_below[q]]
     if len(q):
-        lo, hi = times[first[q] - 1], times[first[q]]
-        for _ in range(iterations):  # the first overlap lies in (lo, hi]
-            mid = (lo + hi) / 2.0
-            hit = pair_overlap(proj.footprints(ia[q], mid), proj.footprints(ib[q], mid))
-            hi, lo = np.where(hit, mid, hi), np.where(hit, lo, mid)
-        out[q] = hi
+        # refine: the first of the 2**iterations sub-samples of (lo, hi] at which they overlap (the grid
+        # a bisection would search, all at once); none (an overlap shorter than a sub-sample): hi
+        n = 2 ** iterations
+        lo = times[first[q] - 1]
+        sub = lo[:, None] + (np.arange(1, n + 1) / n)[None, :] * sample_s  # (r, n)
+        rows_a, rows_b = np.repeat(ia[q], n), np.repeat(ib[q], n)
+        hit = pair_overlap(proj.footprints(rows_a, sub.ravel()), proj.footprints(rows_b, sub.ravel())).reshape(-1, n)
+        k = np.where(hit.any(axis=1), hit.argmax(axis=1), n - 1)
+        out[q] = sub[np.arange(len(q)), k]
     return np.where(out <= horizon_s, out, np.inf)
+
+
+def braking_contact(proj: Projection, ia: np.ndarray, ib: np.ndarray, horizon_s: float,
+                    sample_s: float = 0.1) -> np.ndarray:
+    """(p,) bool, the footprints of pair (ia[q], ib[q]) still overlap within ``horizon_s`` when each road
+    user that is braking (acceleration below 0) keeps that deceleration until it stops, and the others
+    keep their speed: on a collision course despite the braking under way.
+
+    SUMO's SSM device counts a crossing or merging encounter as a conflict
+    only then (it estimates both arrival times at the conflict area with
+    ``min(0, acceleration)``); the TTC value stays the constant-speed one.
+    """
+    ia, ib = np.asarray(ia, dtype=int), np.asarray(ib, dtype=int)
+    if not len(ia):
+        return np.zeros(0, dtype=bool)
+    times = np.arange(0.0, horizon_s + 1e-9, sample_s)  # (T,)
+
+    def travelled(users: np.ndarray) -> np.ndarray:
+        v, a = proj.speed[users, None], np.minimum(proj.accel[users, None], 0.0)
+        braking = a < 0
+        t_stop = np.where(braking, v / np.where(braking, -a, 1.0), np.inf)
+        t = np.minimum(times[None, :], t_stop)  # (u, T): a braking user stands still after its stop
+        return v * t + 0.5 * a * t * t
+
+    first, n_t = _first_overlap(proj, ia, ib, travelled)
+    return first < n_t
 
 
 def encounter_type(proj: Projection, a: int, b: int, foe_kind: str, t_s: float) -> str:
@@ -185,29 +289,3 @@ def encounter_type(proj: Projection, a: int, b: int, foe_kind: str, t_s: float) 
     rel = centre[1] - centre[0]
     lateral = abs(-rel[0] * math.sin(heading[0]) + rel[1] * math.cos(heading[0]))
     return "rear_end" if lateral < (proj.width[a] + proj.width[b]) / 4.0 else "merging"
-
-
-def _point(xy: np.ndarray, s: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """(m, T, 2) points at arc lengths ``q`` (m, T) on polylines ``xy`` (m, k, 2) with arc lengths ``s`` (m, k)."""
-    k = s.shape[1]
-    idx = (s[:, None, :] <= q[:, :, None]).sum(axis=-1) - 1  # (m, T) segment of each query
-    idx = np.clip(idx, 0, k - 2)
-    rows = np.arange(len(s))[:, None]
-    s0, s1 = s[rows, idx], s[rows, idx + 1]
-    p0, p1 = xy[rows, idx], xy[rows, idx + 1]
-    f = (q - s0) / np.maximum(s1 - s0, 1e-12)
-    return p0 + f[..., None] * (p1 - p0)
-
-
-def _straight(xy: np.ndarray, s: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """(u,) bool, every segment of path u that overlaps arc lengths [lo, hi] runs in one direction."""
-    seg = np.diff(xy, axis=1)  # (u, k-1, 2)
-    norm = np.linalg.norm(seg, axis=-1)
-    covered = (s[:, 1:] >= lo[:, None]) & (s[:, :-1] <= hi[:, None]) & (norm > 1e-9)
-    unit = seg / np.maximum(norm, 1e-12)[..., None]
-    first = np.argmax(covered, axis=1)
-    ref = unit[np.arange(len(xy)), first]  # (u, 2) direction of the first covered segment
-    cross = unit[..., 0] * ref[:, None, 1] - unit[..., 1] * ref[:, None, 0]
-    dot = unit[..., 0] * ref[:, None, 0] + unit[..., 1] * ref[:, None, 1]
-    bent = covered & ((np.abs(cross) > _STRAIGHT_TOL) | (dot < 0))
-    return ~bent.any(axis=1)

@@ -41,10 +41,10 @@ class IgnoreIdsCache:
         self.sent: dict[str, frozenset[str]] = {}
 
 
-def apply_ignore_ids(api, hidden: Mapping[str, Sequence[str]], cache: IgnoreIdsCache) -> list[str]:
+def apply_ignore_ids(sim, hidden: Mapping[str, Sequence[str]], cache: IgnoreIdsCache) -> list[str]:
     """Set each viewer's ``junctionModel.ignoreIDs`` to its hidden foes, only where the set changed.
 
-    ``api`` is libsumo or traci (anything with ``vehicle.setParameter``). Pass every
+    ``sim`` is the :class:`~v2i2v.sim.simulation.Simulation` (its ``set_ignored_foes``). Pass every
     viewer at every refresh: viewers missing from ``hidden`` are taken to have left
     the simulation and are forgotten without a call. Returns the ids updated.
     """
@@ -52,7 +52,7 @@ def apply_ignore_ids(api, hidden: Mapping[str, Sequence[str]], cache: IgnoreIdsC
     for vid in sorted(hidden):
         ids = frozenset(hidden[vid])
         if cache.sent.get(vid, frozenset()) != ids:
-            api.vehicle.setParameter(vid, IGNORE_IDS_PARAM, " ".join(sorted(ids)))
+            sim.set_ignored_foes(vid, sorted(ids))
             updated.append(vid)
         cache.sent[vid] = ids
     for gone in set(cache.sent) - set(hidden):

@@ -68,7 +68,7 @@ class Actuation:
     """The CAV side of the downlink for one run (see the module doc)."""
 
     def __init__(self, sim: Any, net: Any, step_length_s: float, hold_s: float, fallback_decel_mps2: float) -> None:
-        self.sim, self.net, self.dt = sim, net, step_length_s  # sim: the Simulation (its api once started)
+        self.sim, self.net, self.dt = sim, net, step_length_s  # sim: the Simulation, every SUMO call goes through it
         self.hold_s = hold_s
         self.fallback_decel = fallback_decel_mps2
         self.latest: dict[str, Message[Command]] = {}  # CAV id -> newest delivered command message
@@ -81,10 +81,6 @@ class Actuation:
         self._lanes: dict[str, deque[tuple[float, str]]] = {}  # CAV id -> its recent (time [s], lane)
         self.lane_changes_commanded = 0
         self.lane_changes_completed = 0
-
-    @property
-    def api(self) -> Any:
-        return self.sim.api
 
     # -- the link ------------------------------------------------------------------------------
 
@@ -120,7 +116,7 @@ class Actuation:
                     self.falling_back.add(vid)
                     x, y = map(float, users.xy[rows[vid]]) if vid in rows else (math.nan, math.nan)
                     events.append(FallbackEvent(now, "fallback", vid, None, x, y, age))
-                self.api.vehicle.setAcceleration(vid, -self.fallback_decel, self.dt)
+                self.sim.set_acceleration(vid, -self.fallback_decel, self.dt)
                 self._move_sideways(vid, users, rows.get(vid), 0.0, -self.fallback_decel)
                 continue
             self.falling_back.discard(vid)
@@ -130,7 +126,7 @@ class Actuation:
                 self.ages.append(age)
                 if cmd.lane_change and vid in rows:
                     self._start_lane_change(vid, self._lane_at(vid, _state_s(msg)), cmd.lane_change, now)
-            self.api.vehicle.setAcceleration(vid, cmd.accel_mps2, self.dt)
+            self.sim.set_acceleration(vid, cmd.accel_mps2, self.dt)
             self._move_sideways(vid, users, rows.get(vid), cmd.lateral, cmd.accel_mps2)
         return events
 
@@ -160,11 +156,11 @@ class Actuation:
     # -- lateral motion ------------------------------------------------------------------------
 
     def _take_lateral_control(self, vid: str) -> None:
-        v = self.api.vehicle
-        own = v.getParameter(vid, "laneChangeModel.lcAccelLat")
-        self._lateral[vid] = (float(v.getMaxSpeedLat(vid)), own)
+        sim = self.sim
+        own = sim.parameter(vid, "laneChangeModel.lcAccelLat")
+        self._lateral[vid] = (sim.max_speed_lat_mps(vid), own)
         for key, value in RSU_LATERAL_PARAMETERS.items():
-            v.setParameter(vid, key, value)
+            sim.set_parameter(vid, key, value)
 
     def _release(self, vid: str, users: RoadUsers, now: float, events: list[Any]) -> None:
         """Hand-back: end a lane change under way, stop a lateral move, restore SUMO's lateral ramp."""
@@ -175,9 +171,9 @@ class Actuation:
         if rec is not None:
             self._end_lane_change(vid, rec, False, users, users.index()[vid], now, events)
         if vid in self._moving:
-            self.api.vehicle.changeSublane(vid, 0.0)
+            self.sim.move_laterally(vid, 0.0)
             self._moving.discard(vid)
-        self.api.vehicle.setParameter(vid, "laneChangeModel.lcAccelLat", own or "1.0")
+        self.sim.set_parameter(vid, "laneChangeModel.lcAccelLat", own or "1.0")
 
     def _move_sideways(self, vid: str, users: RoadUsers, row: int | None, lateral: float, accel: float) -> None:
         """Move the CAV ``v_lat * step`` sideways (none on an internal lane, none off the edge's lanes)."""
@@ -186,14 +182,14 @@ class Actuation:
         if lateral and lane and not lane.startswith(":"):
             speed = max(0.0, float(users.speed[row]) + accel * self.dt)  # SUMO limits by the speed it reaches
             v_lat = lateral_speed_mps(lateral, speed, self._lateral[vid][0])
-            lat = self.api.vehicle.getLateralLanePosition(vid)
+            lat = self.sim.lateral_lane_position_m(vid)
             low, high = lateral_bounds_m(self.net, lane, float(users.width[row]))
             step = float(np.clip(lat + v_lat * self.dt, min(low, lat), max(high, lat))) - lat
         if abs(step) > 1e-9:
-            self.api.vehicle.changeSublane(vid, step)
+            self.sim.move_laterally(vid, step)
             self._moving.add(vid)
         elif vid in self._moving:  # call off what is left of the last step's move
-            self.api.vehicle.changeSublane(vid, 0.0)
+            self.sim.move_laterally(vid, 0.0)
             self._moving.discard(vid)
 
     # -- lane-change bookkeeping ---------------------------------------------------------------

@@ -21,20 +21,22 @@ from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
+from sumolib.geomhelper import positionAtShapeOffset
 
 from v2i2v.channel.v2i import ChannelConfig, V2IChannel, default_hold_s
-from v2i2v.config import to_dict
-from v2i2v.controllers import CONTROLLERS, make_controller
+from v2i2v.config import ConfigError, to_dict
+from v2i2v.codec import Codec, CodecConfig
+from v2i2v.controllers import CONTROLLERS, controller_class, controller_config, controller_config_dict, make_controller
 from v2i2v.controllers.autoware import (
-    ONBOARD_LANE_CHANGE_MODE, ONBOARD_LATERAL_LIMITS, ONBOARD_SPEED_MODE, AutowareParams, OnboardPlanner,
+    ONBOARD_LANE_CHANGE_MODE, ONBOARD_LATERAL_LIMITS, ONBOARD_SPEED_MODE, OnboardPlanner,
 )
 from v2i2v.controllers.base import Command, ControlContext, Controller
-from v2i2v.metrics.passage import MetricsConfig, PassageTracker
+from v2i2v.metrics.passage import MetricEvent, MetricsConfig, PassageTracker
 from v2i2v.metrics.paths import RoutePaths
 from v2i2v.metrics.summary import summarize
 from v2i2v.sim.actuation import Actuation
 from v2i2v.sim.demand import CAV_TYPE, Demand, write_vtypes
-from v2i2v.sim.simulation import Simulation, SimulationConfig, steps_of, sumo_version
+from v2i2v.sim.simulation import Collision, Simulation, SimulationConfig, steps_of, sumo_version
 from v2i2v.sites.conflicts import conflict_areas
 from v2i2v.sites.site import Site, load_site
 from v2i2v.twin.handover import HandoverEvent, ServiceZone
@@ -56,6 +58,12 @@ STRING_COLUMNS = {"vehicle_id", "other_id", "kind", "detail", "site", "controlle
                   "ended_by", "scenario", "conflict_type"}
 
 
+CRUISE_SPEED_MODE = 0b00110
+"""SUMO speed mode of a CAV on its approach (:meth:`CoSimulation.cruise`): its acceleration and
+deceleration limits only; the speed it is given already follows its leader, and SUMO's safe
+speed would also brake it for a stop sign or a red light inside the zone, which is the RSU's."""
+
+
 class RunInterrupted(Exception):
     """Raised inside the loop by a stop request (Ctrl-C) so the run can close cleanly."""
 
@@ -66,6 +74,10 @@ class RunConfig:
 
     site: str  # bundled site name or path to a site folder
     controller: str = "rsu-fcfs"  # who drives the CAVs in the zone
+    # settings of the controller's typed config (v2i2v.controllers.make_controller), as plain data:
+    # ``--controller-option key=value``; dotted keys are nested, e.g. {"planner": {"min_gap_m": 3.0}}
+    controller_options: dict[str, Any] = field(default_factory=dict)
+    codec: CodecConfig = field(default_factory=CodecConfig)  # observation tokens and action mapping (v2i2v.codec)
     passages: int = 200  # CAV passages to complete
     seed: int = 0  # seed of SUMO and of every random stream of the run
     scenario: str | None = None  # scripted scenario of the site (campus: crossing, merging)
@@ -87,6 +99,9 @@ class RunConfig:
     max_sim_time_s: float | None = None  # stop after this much simulated time [s] (default 300 s per passage)
     fallback_decel_mps2: float | None = None  # braking of a CAV with a stale command (default: its comfortable decel) [m/s^2]
     gridlock_s: float = 300.0  # stop the run when no passage has finished for this long while CAVs are in the net [s]
+    # measure every CAV passage (PassageTracker: TTC, PET, DRAC, ...); False logs only the collisions
+    # of CAVs, as "collision" events (the learning env, which computes its own reward)
+    track_passages: bool = True
 
     def validate(self) -> None:
         """Raise ValueError naming the first bad setting."""
@@ -111,12 +126,27 @@ class RunConfig:
             raise ValueError("perception interval must be at least one step")
         if steps_of(self.decision_interval_s, self.step_length_s, "decision interval") < 1:
             raise ValueError("decision interval must be at least one step")
-        from v2i2v.controllers import CONTROLLERS
-
         if self.controller not in CONTROLLERS:
             raise ValueError(f"unknown controller {self.controller!r} (controllers: {', '.join(CONTROLLERS)})")
+        controller_config(self.controller, self.controller_options)  # a ConfigError names a bad option
         # the seed's range and the extra SUMO options, checked before anything starts
         SimulationConfig(step_length_s=self.step_length_s, seed=self.seed, extra_options=list(self.sumo_options))
+
+    @staticmethod
+    def from_file(path: Path | str) -> "RunConfig":
+        """The run config in YAML file ``path``: a run's own ``config.yaml`` (its ``run`` section)
+        or a mapping of RunConfig fields; a ConfigError names the file and the key."""
+        from v2i2v.config import from_dict, load_yaml
+
+        data = load_yaml(Path(path))
+        if isinstance(data.get("run"), dict):
+            data = data["run"]  # a config.yaml written by a run (RunConfig has no "run" field)
+        config = from_dict(RunConfig, data, source=str(path))
+        try:
+            config.validate()
+        except ValueError as exc:
+            raise ConfigError(f"{path}: {exc}") from None
+        return config
 
     @property
     def sensing_delay_s(self) -> float:
@@ -138,7 +168,7 @@ class RunConfig:
     def warnings(self) -> list[str]:
         """One line per setting that works against itself (a hold the delay runs out)."""
         age, hold, every = self.command_age_s, self.command_hold_s, self.decision_interval_s
-        if self.controller in CONTROLLERS and not make_controller(self.controller).takes_over:
+        if self.controller in CONTROLLERS and not controller_class(self.controller).takes_over:
             return []  # the RSU sends no commands
         if age >= hold - 1e-9:
             return [f"command age {age:g} s (delay + uplink + perception latency) reaches the {hold:g} s hold: "
@@ -147,6 +177,24 @@ class RunConfig:
             return [f"command age {age:g} s plus the {every:g} s decision interval exceeds the {hold:g} s hold: "
                     "CAVs fall back (brake) between commands; raise --hold or leave it unset"]
         return []
+
+
+@dataclass(frozen=True)
+class StepResult:
+    """What one :meth:`CoSimulation.step` did; the env reads this, not the co-simulation's attributes."""
+
+    time_s: float  # simulation time after the step [s]
+    users: RoadUsers  # every road user after the step (ground truth)
+    view: RoadUsers  # what the RSU sees after the step (the twin's fused detections; ground truth without perception)
+    view_state_s: float  # time of the oldest detection in ``view`` [s]
+    signals: dict[str, str]  # traffic-light states after the step (tls id -> state string), as controllers get them
+    controlled: tuple[str, ...]  # CAVs under RSU control during the step, by id
+    in_zone: tuple[str, ...]  # CAVs inside the service radius after it: those the RSU controls from the next step
+    collisions: tuple[Collision, ...]  # SUMO's collisions in the step
+    handovers: tuple[HandoverEvent, ...]  # takeovers, hand-backs and releases at the start of the step
+    passages: tuple[dict[str, Any], ...]  # passage rows finished in the step
+    left: tuple[str, ...]  # vehicles that left the network in the step (arrived, collided or removed)
+    events: tuple[dict[str, Any], ...]  # the event rows logged in the step (events.parquet's columns)
 
 
 @dataclass
@@ -184,7 +232,9 @@ class CoSimulation:
         if config.scenario is not None and config.scenario not in self.site.config.scenarios:
             known = ", ".join(sorted(self.site.config.scenarios)) or "none"
             raise ValueError(f"site {self.site.name!r} has no scenario {config.scenario!r} (scenarios: {known})")
-        self.controller = controller if controller is not None else make_controller(config.controller)
+        self.controller = controller if controller is not None else make_controller(config.controller,
+                                                                                    config.controller_options)
+        self.codec = Codec(self.site, config.codec)  # the run's observation/action codec, in every controller's context
         self.demand_options = dict(demand_options or {})
         self.sim: Simulation | None = None
         self.writer: Any = None
@@ -195,6 +245,9 @@ class CoSimulation:
 
         return {
             "run": to_dict(self.config),
+            "controller": {"name": self.config.controller, "class": type(self.controller).__name__,
+                           "config": (controller_config_dict(self.config.controller, self.config.controller_options)
+                                      if self.controller.name == self.config.controller else {})},
             "site": {"folder": str(self.site.folder), **to_dict(self.site.config)},
             "seed": self.config.seed,
             "sumo_version": sumo_version(),
@@ -229,7 +282,7 @@ class CoSimulation:
         rsu = site.config.rsu
         self.tracker = PassageTracker(cfg.metrics, pet_areas, np.asarray(rsu.position, dtype=float),
                                       rsu.service_radius_m, dt, scope_radius_m=rsu.service_radius_m + rsu.observe_ring_m,
-                                      paths=RoutePaths(site.net, self.sim))
+                                      paths=RoutePaths(site.net, self.sim)) if cfg.track_passages else None
         self.passages: list[dict[str, Any]] = []
         self.events: list[dict[str, Any]] = []
         self.logged: set[str] = set()  # CAVs whose passage is being measured
@@ -245,16 +298,16 @@ class CoSimulation:
         self._tmp = tempfile.TemporaryDirectory(prefix="v2i2v-")
         vtypes = write_vtypes(site, Path(self._tmp.name) / "vtypes.add.xml", dt)
         self.sim.start(site.net_file, [vtypes], cav_types=(CAV_TYPE,))
-        api = self.sim.api
         self.demand = Demand(site, self.sim, self.rng, scenario=cfg.scenario,
                              pedestrians=cfg.scenario_pedestrian, **self.demand_options)
-        self.controller.reset(ControlContext(site=site, step_length_s=dt, cav_routes={},
-                                             **_signal_context(api)))
+        self.ctx = ControlContext(site=site, step_length_s=dt, cav_routes={}, signal_links=self.sim.signal_links(),
+                                  signals=self.sim.signal_states(), codec=self.codec)
+        self.controller.reset(self.ctx)
         self.demand.install(fill=state_file is None)
         # -- warm start (v2i2v.env.warmstart): the saved traffic replaces the empty network, and
         # the demand's bookkeeping is rebuilt from it
         if state_file is not None:
-            api.simulation.loadState(str(state_file))
+            self.sim.load_state(state_file)
             self.demand.adopt()
         # -- end warm start
         self._start_onboard()
@@ -306,14 +359,16 @@ class CoSimulation:
         """What the RSU's controllers see now: the twin's fused detections (ground truth without perception)."""
         return self.twin.fused if self.twin is not None else self.users
 
-    def step(self) -> list[dict[str, Any]]:
-        """Advance one simulation step; returns the passages completed in it."""
+    def step(self) -> StepResult:
+        """Advance one simulation step; what happened in it (:class:`StepResult`)."""
         cfg = self.config
-        sim, api, dt = self.sim, self.sim.api, cfg.step_length_s
+        sim, dt = self.sim, cfg.step_length_s
         users = self.users
         now = users.time_s
+        logged_before = len(self.events)
         self._sense(users)
-        self._log(self.zone.update(users, api))
+        handovers = self.zone.update(users, sim)
+        self._log(handovers)
         if self.controller.takes_over:
             tick = self.steps - self.decide_offset
             if tick >= 0 and tick % self.decide_every == 0 and self.zone.controlled:
@@ -333,14 +388,16 @@ class CoSimulation:
         collisions = sim.collisions()
         for c in collisions:
             self.collided.update((c.collider, c.victim))
-        for vid in api.simulation.getDepartedIDList():
-            if self.demand.alive.get(vid) == CAV_TYPE and sim.time_s >= cfg.warmup_s - 1e-9:
-                self.tracker.start(vid, float(api.vehicle.getDeparture(vid)))
+        for vid in sim.departed_ids():
+            if self.demand.alive.get(vid) == CAV_TYPE and sim.time_s >= cfg.warmup_s - 1e-9 and cfg.track_passages:
+                self.tracker.start(vid, sim.departure_s(vid))
                 self.logged.add(vid)
         self.users = users = sim.road_users()
-        self._sense(users)  # the view is fresh when the next decision (or an env's observation) reads it
-        self._log(self.tracker.update(users, collisions))
-        present = set(users.ids) | set(api.simulation.getPendingVehicles())
+        # the view and the signal states are fresh when the next decision (or an env's observation) reads them
+        self.ctx.signals = sim.signal_states() if self.ctx.signal_links else {}
+        self._sense(users)
+        self._log(self.tracker.update(users, collisions) if self.tracker is not None else self._collision_events(collisions))
+        present = set(users.ids) | set(sim.pending_vehicle_ids())
         gone = [v for v in self.demand.alive if v not in present and not self.demand.waiting(v, sim.time_s)]
         done = []
         for vid in gone:
@@ -354,16 +411,49 @@ class CoSimulation:
                 self.logged.discard(vid)
                 self.tracker.finish(vid, sim.time_s, "timeout")
                 self.aborted += 1
-        return done
+        return self._result(collisions=tuple(collisions), handovers=tuple(handovers), passages=tuple(done),
+                            left=tuple(gone), events=tuple(self.events[logged_before:]))
+
+    def refresh(self) -> StepResult:
+        """Read the road users again after a change made between steps (an env placing its CAVs),
+        sense them and return them as a :class:`StepResult` in which nothing happened."""
+        self.users = self.sim.road_users()
+        self.ctx.signals = self.sim.signal_states() if self.ctx.signal_links else {}
+        self._sense(self.users)
+        return self._result()
+
+    def _result(self, **happened: Any) -> StepResult:
+        """The state after a step (``self.users``, the view, the signals) with what ``happened`` in it."""
+        users = self.users
+        inside = self.zone.inside(users.xy) & users.is_cav if len(users) else np.zeros(0, dtype=bool)
+        base = dict(collisions=(), handovers=(), passages=(), left=(), events=())
+        return StepResult(time_s=users.time_s, users=users, view=self.view(), view_state_s=self.view_state_s(),
+                          signals=dict(self.ctx.signals), controlled=tuple(sorted(self.zone.controlled)),
+                          in_zone=tuple(sorted(users.ids[i] for i in np.flatnonzero(inside))), **{**base, **happened})
 
     def _sense(self, users: RoadUsers) -> None:
         """The twin's perception of snapshot ``users``, once per snapshot (also the first after a start)."""
         if self.twin is None or self._sensed is users:
             return
         self._sensed = users
-        self.twin.tick(users, self.sim.api, [v for v, t in self.demand.alive.items() if t != CAV_TYPE])
+        self.twin.tick(users, self.sim, [v for v, t in self.demand.alive.items() if t != CAV_TYPE])
         if self._picture_pending and self.steps % 10 == 0:
             self._perception_picture(users)
+
+    def _collision_events(self, collisions: list[Any]) -> list[MetricEvent]:
+        """Without the passage tracker (``track_passages`` False): one "collision" event per CAV
+        in a collision, as the tracker logs it (at the collision's lane position: SUMO has
+        removed the vehicles)."""
+        rows = []
+        for c in collisions:
+            try:
+                x, y = positionAtShapeOffset(self.site.net.getLane(c.lane).getShape(), c.lane_pos_m)[:2]
+            except (KeyError, ValueError, IndexError):  # a lane sumolib's net lacks (a walking area)
+                x = y = math.nan
+            for vid, other in ((c.collider, c.victim), (c.victim, c.collider)):
+                if self.demand.alive.get(vid) == CAV_TYPE:
+                    rows.append(MetricEvent(c.time_s, "collision", vid, other, x, y, 0.0, math.nan, math.nan))
+        return rows
 
     def view_state_s(self) -> float:
         """Time of the oldest detection in :meth:`view` [s]: the state a decision on it is computed from."""
@@ -373,7 +463,7 @@ class CoSimulation:
         """Apply each controlled CAV's latest command, or brake if it is stale (:mod:`v2i2v.sim.actuation`)."""
         events = self.actuation.apply(users, self.zone.controlled, now)
         for e in events:
-            if e.kind == "fallback":
+            if e.kind == "fallback" and self.tracker is not None:
                 self.tracker.add_fallback(e.vehicle_id)
         self._log(events)
 
@@ -400,16 +490,30 @@ class CoSimulation:
         ``coop-perception``, those outside the zone under an RSU controller; under ``rule`` SUMO does."""
         ctrl = self.controller
         self.onboard: OnboardPlanner | None = None
-        if ctrl.takes_over or getattr(ctrl, "onboard_everywhere", False):
-            params = getattr(ctrl, "planner_params", None)
-            self.onboard = OnboardPlanner(self.site, self.config.step_length_s,
-                                          params if isinstance(params, AutowareParams) else None,
-                                          signal_state=ctrl.ctx.signal_state)
-        self.onboard_rsu_fused = bool(getattr(ctrl, "with_rsu_detections", False))
+        if ctrl.takes_over or ctrl.onboard_everywhere:
+            self.onboard = OnboardPlanner(self.site, self.config.step_length_s, ctrl.planner_params,
+                                          signal_state=self.ctx.signal_state)
+        self.onboard_rsu_fused = ctrl.with_rsu_detections
         self.onboard_cmd: dict[str, Command] = {}  # CAV -> its planner's latest command
         self.onboard_driven: set[str] = set()  # CAVs the planner drives (speed mode 32, lane-change mode 0)
         self.onboard_lc: dict[str, tuple[str, int]] = {}  # CAV -> (edge, target lane index) of its lane change
         self._rsu_driven: set[str] = set()  # CAVs the RSU actuated in the last step
+        self.cruising: set[str] = set()  # CAVs on their approach, driven by :meth:`cruise`
+
+    # -- approach of a learning episode's CAVs (v2i2v.env.episodes) --
+
+    def cruise(self, vid: str, speed_mps: float) -> None:
+        """Drive CAV ``vid`` on its approach at ``speed_mps``, which the caller sets each step (the
+        env's car following, :meth:`v2i2v.env.episodes.ArrivalPlanner.cruise_speed`), under speed mode
+        :data:`CRUISE_SPEED_MODE` with lane changes off, until the RSU actuates it (then it leaves
+        :attr:`cruising`); the onboard planner does not drive it till then: its junction gap
+        acceptance is for the junction, not for the approach outside the zone."""
+        if vid not in self.cruising:
+            self.sim.set_driving_modes(vid, CRUISE_SPEED_MODE, 0)
+            self.cruising.add(vid)
+        self.sim.set_speed(vid, speed_mps)
+
+    # -- end approach --
 
     def _drive_onboard(self, users: RoadUsers, now: float) -> None:
         """Plan (on a decision tick, or for a CAV it just got) and apply each onboard-driven CAV's command.
@@ -420,14 +524,15 @@ class CoSimulation:
         the next; one the RSU has just taken over stays with the planner until the RSU's
         first command arrives.
         """
-        api, dt, hold = self.sim.api, self.config.step_length_s, self.config.command_hold_s
+        sim, dt, hold = self.sim, self.config.step_length_s, self.config.command_hold_s
         rsu: set[str] = set()
         if self.controller.takes_over:  # the RSU actuates a CAV once its first command is in, or it falls back
             rsu = {v for v, since in self.zone.controlled.items() if v in self.latest or now - since > hold + 1e-9}
         handed_back = self._rsu_driven - rsu
         self._rsu_driven = rsu
+        self.cruising -= rsu  # a cruising CAV's approach ends with the RSU's first command (or fallback)
         cavs = [users.ids[i] for i in np.flatnonzero(users.is_cav)]
-        driven = [v for v in cavs if v not in rsu and v not in handed_back]
+        driven = [v for v in cavs if v not in rsu and v not in handed_back and v not in self.cruising]
         for vid in self.onboard_driven - set(driven):
             self.onboard_driven.discard(vid)
             self.onboard_cmd.pop(vid, None)
@@ -437,10 +542,9 @@ class CoSimulation:
         rows = users.index()
         for vid in driven:
             if vid not in self.onboard_driven:
-                api.vehicle.setSpeedMode(vid, ONBOARD_SPEED_MODE)
-                api.vehicle.setLaneChangeMode(vid, ONBOARD_LANE_CHANGE_MODE)
+                sim.set_driving_modes(vid, ONBOARD_SPEED_MODE, ONBOARD_LANE_CHANGE_MODE)
                 for key, value in ONBOARD_LATERAL_LIMITS.items():
-                    api.vehicle.setParameter(vid, key, value)
+                    sim.set_parameter(vid, key, value)
                 self.onboard_driven.add(vid)
             if tick or vid not in self.onboard_cmd:
                 if self.twin is not None:
@@ -449,7 +553,7 @@ class CoSimulation:
                     view = users
                 self.onboard_cmd[vid] = self.onboard.plan(vid, users, view, self.demand.route_of[vid])
             cmd = self.onboard_cmd[vid]
-            api.vehicle.setAcceleration(vid, cmd.accel_mps2, dt)
+            sim.set_acceleration(vid, cmd.accel_mps2, dt)
             lane = users.lane[rows[vid]] if users.lane else ""
             edge, _, index = lane.rpartition("_")
             if edge and not lane.startswith(":"):
@@ -457,7 +561,7 @@ class CoSimulation:
                     self.onboard_lc[vid] = (edge, int(index) + int(cmd.lane_change))
                 elif not cmd.lane_change and vid in self.onboard_lc and self.onboard_lc[vid][1] != int(index):
                     self.onboard_lc[vid] = (edge, int(index))  # called off: back to the middle of its lane
-                elif tick and vid not in self.onboard_lc and abs(api.vehicle.getLateralLanePosition(vid)) > 0.1:
+                elif tick and vid not in self.onboard_lc and abs(sim.lateral_lane_position_m(vid)) > 0.1:
                     self.onboard_lc[vid] = (edge, int(index))  # off its lane's centre (after an RSU-driven change)
             if vid in self.onboard_lc:
                 self._onboard_lane_change(vid, edge, index)
@@ -466,19 +570,19 @@ class CoSimulation:
         """Carry a commanded lane change through, as a lateral move to the target lane's centre
         (``changeSublane``: a standing car that ``changeLane`` leaves stuck still moves), then
         centre the car in its new lane (the sublane model leaves it where the move ended)."""
-        api = self.sim.api
+        sim = self.sim
         target_edge, target = self.onboard_lc[vid]
         if edge != target_edge:
             del self.onboard_lc[vid]
             return
-        lat = api.vehicle.getLateralLanePosition(vid)
+        lat = sim.lateral_lane_position_m(vid)
         here = int(index)
         if here != target:  # lateral offsets grow towards the higher lane index
             net = self.site.net
             half = (net.getLane(f"{edge}_{here}").getWidth() + net.getLane(f"{edge}_{target}").getWidth()) / 2.0
-            api.vehicle.changeSublane(vid, math.copysign(half, target - here) - lat)
+            sim.move_laterally(vid, math.copysign(half, target - here) - lat)
         elif abs(lat) > 0.05:
-            api.vehicle.changeSublane(vid, -lat)
+            sim.move_laterally(vid, -lat)
         else:
             del self.onboard_lc[vid]
 
@@ -511,7 +615,7 @@ class CoSimulation:
             self.start(writer=writer, target=cfg.passages)
             progress_s = self.sim.time_s  # last time a passage finished, or no CAV was in the net
             while len(self.passages) < cfg.passages and self.sim.time_s < max_time:
-                finished = self.step()
+                finished = self.step().passages
                 if finished and on_passage is not None:
                     on_passage(len(self.passages))
                 now = self.sim.time_s
@@ -546,6 +650,7 @@ class CoSimulation:
         # latency as configured and as measured at the CAVs, and the RSU's lane changes
         summary.update({"command_age_configured_s": cfg.command_age_s, "command_hold_s": cfg.command_hold_s,
                         **self.actuation.stats(), "warnings": cfg.warnings()})
+        summary["controller_stats"] = self.controller.stats()  # the controller's own figures (policy: T_dec)
         if interrupted:
             summary.update(ended_by="interrupted", interrupted_by=interrupted_by)
         elif gridlock is not None:
@@ -574,40 +679,19 @@ def _sigterm_as_interrupt() -> Any:
 
 def _where_cavs_stand(cosim: CoSimulation, since_s: float) -> dict[str, Any]:
     """Where a gridlocked run's CAVs stand: CAVs per edge and the oldest unfinished passage."""
-    users, api = cosim.users, cosim.sim.api
+    users, sim = cosim.users, cosim.sim
     cavs = [users.ids[i] for i in np.flatnonzero(users.is_cav)]
     rows = users.index()
     edges: dict[str, int] = {}
     for vid in cavs:
-        edge = api.vehicle.getRoadID(vid)
+        edge = sim.edge_of(vid)
         edges[edge] = edges.get(edge, 0) + 1
     logged = [v for v in cavs if v in cosim.logged] or cavs
-    oldest = min(logged, key=lambda v: (api.vehicle.getDeparture(v), v))
+    oldest = min(logged, key=lambda v: (sim.departure_s(v), v))
     return {
         "since_s": since_s, "time_s": users.time_s, "cavs": len(cavs),
         "cavs_by_edge": dict(sorted(edges.items(), key=lambda kv: (-kv[1], kv[0]))),
-        "oldest_passage": {"vehicle_id": oldest, "depart_s": float(api.vehicle.getDeparture(oldest)),
+        "oldest_passage": {"vehicle_id": oldest, "depart_s": sim.departure_s(oldest),
                            "lane": users.lane[rows[oldest]], "lane_pos_m": float(users.lane_pos[rows[oldest]]),
                            "speed_mps": float(users.speed[rows[oldest]])},
     }
-
-
-def _signal_context(api: Any) -> dict[str, Any]:
-    """ControlContext fields that need the running simulation (signal states), where supported."""
-    if "signal_state" not in {f.name for f in dataclasses.fields(ControlContext)}:
-        return {}
-
-    link_of: dict[str, tuple[str, int]] = {}
-    for tls in api.trafficlight.getIDList():
-        for i, links in enumerate(api.trafficlight.getControlledLinks(tls)):
-            for _from, _to, via in links:
-                link_of[via] = (tls, i)
-
-    def signal_state(lane_id: str) -> str:
-        """Signal state char (G g y r ...) of the link through internal lane ``lane_id``; 'O' if unsignalised."""
-        if lane_id not in link_of:
-            return "O"
-        tls, i = link_of[lane_id]
-        return api.trafficlight.getRedYellowGreenState(tls)[i]
-
-    return {"signal_state": signal_state}

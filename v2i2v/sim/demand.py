@@ -119,13 +119,11 @@ class Demand:
     def install(self, fill: bool = True) -> None:
         """Add the site's routes and walking routes to the running simulation, and (``fill``)
         its first vehicles; without ``fill`` a loaded state (:meth:`adopt`) brings them."""
-        api = self.sim.api
         for r in self.site.config.routes:
-            api.route.add(r.id, r.edges)
+            self.sim.add_route(r.id, r.edges)
         self._walks = []
         for w in self.site.config.walks:
-            stages = api.simulation.findIntermodalRoute(w.from_edge, w.to_edge, modes="")
-            edges = [e for s in stages for e in s.edges]
+            edges = self.sim.walking_route(w.from_edge, w.to_edge)
             if not edges:
                 raise ValueError(f"site {self.site.name!r}: no walking route from {w.from_edge} to {w.to_edge}")
             self._walks.append((edges, w.weight))
@@ -142,18 +140,18 @@ class Demand:
         in use, so that new road users never take a loaded one's id."""
         if self.scenario is not None:
             raise ValueError("a saved state cannot start a scripted scenario")
-        api = self.sim.api
+        sim = self.sim
         by_id = {r.id: r for r in self.site.config.routes}
         by_edges = {tuple(r.edges): r for r in self.site.config.routes}
         self.alive, self.route_of, self.scheduled = {}, {}, {}
-        vehicles = list(api.vehicle.getIDList()) + list(api.simulation.getPendingVehicles())
+        vehicles = list(sim.vehicle_ids()) + list(sim.pending_vehicle_ids())
         for vid in vehicles:
-            route = by_id.get(api.vehicle.getRouteID(vid)) or by_edges.get(tuple(api.vehicle.getRoute(vid)))
+            route = by_id.get(sim.route_id(vid)) or by_edges.get(sim.route_edges(vid))
             if route is None:
                 raise ValueError(f"loaded vehicle {vid!r} follows a route the site does not have")
-            self.alive[vid] = api.vehicle.getTypeID(vid)
+            self.alive[vid] = sim.type_of(vid)
             self.route_of[vid] = route
-        numbers = [int(n) for i in (*vehicles, *api.person.getIDList())
+        numbers = [int(n) for i in (*vehicles, *sim.person_ids())
                    if (n := i.rpartition(".")[2]).isdigit()]
         self._count = max(numbers, default=0)
         self._filled = True
@@ -172,8 +170,8 @@ class Demand:
                      depart_speed: str = "max", depart_lane: str = "best", depart_pos: str = "base") -> str:
         self._count += 1
         vid = f"{prefix}.{self._count}"
-        self.sim.api.vehicle.add(vid, route.id, typeID=type_id, depart=depart, departLane=depart_lane,
-                                 departPos=depart_pos, departSpeed=depart_speed)
+        self.sim.add_vehicle(vid, route.id, type_id, depart=depart, depart_lane=depart_lane,
+                             depart_pos=depart_pos, depart_speed=depart_speed)
         self.alive[vid] = type_id
         self.route_of[vid] = route
         return vid
@@ -181,10 +179,8 @@ class Demand:
     def _add_person(self, pid: str, edges: list[str], depart: float, careless: bool,
                     depart_pos: float = 0.0, speed: float | None = None) -> None:
         """Add a walker; ``depart`` is a time [s], or -3 for now (libsumo's DEPARTFLAG_NOW)."""
-        api = self.sim.api
-        api.person.add(pid, edges[0], depart_pos, depart=depart,
-                       typeID=CARELESS_PED_TYPE if careless else PED_TYPE)
-        api.person.appendWalkingStage(pid, edges, -1, speed=-1 if speed is None else speed)
+        self.sim.add_person(pid, edges, CARELESS_PED_TYPE if careless else PED_TYPE, depart,
+                            depart_pos_m=depart_pos, speed_mps=speed)
 
     def _refill(self, now_s: float) -> None:
         d = self.site.config.demand
@@ -234,8 +230,8 @@ class Demand:
             vid = f"{v.id}.r{rep}"
             type_id = CAV_TYPE if v.cav else HDV_TYPE
             route = self.site.route(v.route)
-            self.sim.api.vehicle.add(vid, route.id, typeID=type_id, depart=f"{t:.2f}", departLane="best",
-                                     departSpeed=f"{v.depart_speed_mps:g}")
+            self.sim.add_vehicle(vid, route.id, type_id, depart=f"{t:.2f}", depart_lane="best",
+                                 depart_speed=f"{v.depart_speed_mps:g}")
             self.alive[vid] = type_id
             self.route_of[vid] = route
             self.scheduled[vid] = t
@@ -266,7 +262,7 @@ class Demand:
             rep_over = not (self._rep_ids & self.alive.keys())
             if rep_over or now - self._rep_start_s >= sc.duration_s:
                 for vid in sorted(self._rep_ids & self.alive.keys()):
-                    self.sim.api.vehicle.remove(vid)
+                    self.sim.remove_vehicle(vid)
                     self.alive.pop(vid, None)
                     self.scheduled.pop(vid, None)
                     removed.append(vid)

@@ -2,8 +2,11 @@
 
 :class:`Simulation` starts, steps and closes SUMO, holds the random seed and
 the step length, and reads the world into :class:`~v2i2v.world.RoadUsers`
-snapshots. Everything else receives it and talks to SUMO through
-``sim.api`` (the libsumo module); nothing imports libsumo on its own.
+snapshots. It is the only code that calls libsumo: everything else receives it
+and asks it by name (take over, hand back, set acceleration, move laterally,
+signal states, add and remove road users, set ignored foes, save/load state, ...;
+``tests/sim/test_seam.py`` checks that no other module touches the raw handle,
+``Simulation.api``, which is left for tests and diagnostics).
 libsumo runs one simulation per process: parallel work uses processes.
 """
 
@@ -304,6 +307,156 @@ class Simulation:
             heading=heading, speed=speed, accel=accel, length=length, width=width,
             lane=tuple(lanes), lane_pos=lane_pos, signals=signals,
         )
+
+
+    # -- named calls: the only code in v2i2v that talks to libsumo -------------------------------
+    # Everything else asks the Simulation by what it wants done (take over, set acceleration,
+    # move laterally, ...), so that one place holds the libsumo API and its quirks.
+
+    def vehicle_ids(self) -> tuple[str, ...]:
+        """Vehicles now in the network."""
+        return tuple(self.api.vehicle.getIDList())
+
+    def person_ids(self) -> tuple[str, ...]:
+        """Persons now in the network."""
+        return tuple(self.api.person.getIDList())
+
+    def pending_vehicle_ids(self) -> tuple[str, ...]:
+        """Vehicles added but not yet inserted (waiting for room or their departure time)."""
+        return tuple(self.api.simulation.getPendingVehicles())
+
+    def departed_ids(self) -> tuple[str, ...]:
+        """Vehicles inserted in the last step."""
+        return tuple(self.api.simulation.getDepartedIDList())
+
+    def departure_s(self, vid: str) -> float:
+        """When vehicle ``vid`` was inserted [s]."""
+        return float(self.api.vehicle.getDeparture(vid))
+
+    def edge_of(self, vid: str) -> str:
+        """The edge (or internal edge) vehicle ``vid`` is on."""
+        return self.api.vehicle.getRoadID(vid)
+
+    def route_id(self, vid: str) -> str:
+        """Id of vehicle ``vid``'s route."""
+        return self.api.vehicle.getRouteID(vid)
+
+    def route_edges(self, vid: str) -> tuple[str, ...]:
+        """Edges of vehicle ``vid``'s route."""
+        return tuple(self.api.vehicle.getRoute(vid))
+
+    def route_index(self, vid: str) -> int:
+        """Index in its route of the edge vehicle ``vid`` is on (-1 before insertion)."""
+        return int(self.api.vehicle.getRouteIndex(vid))
+
+    def type_of(self, vid: str) -> str:
+        """Vehicle type id of ``vid``."""
+        return self.api.vehicle.getTypeID(vid)
+
+    def lane_position_m(self, vid: str) -> float:
+        """Position of vehicle ``vid``'s front bumper along its lane [m]."""
+        return float(self.api.vehicle.getLanePosition(vid))
+
+    def vehicles_on_lane(self, lane_id: str) -> tuple[str, ...]:
+        """Vehicles on lane ``lane_id`` in the last step."""
+        return tuple(self.api.lane.getLastStepVehicleIDs(lane_id))
+
+    def lateral_lane_position_m(self, vid: str) -> float:
+        """Offset of vehicle ``vid``'s centre from its lane's centre [m], + towards the higher lane index."""
+        return float(self.api.vehicle.getLateralLanePosition(vid))
+
+    def max_speed_lat_mps(self, vid: str) -> float:
+        """Vehicle ``vid``'s lateral speed limit (``maxSpeedLat``) [m/s]."""
+        return float(self.api.vehicle.getMaxSpeedLat(vid))
+
+    def parameter(self, vid: str, key: str) -> str:
+        """Vehicle parameter ``key`` of ``vid`` ("" if unset)."""
+        return self.api.vehicle.getParameter(vid, key)
+
+    def set_parameter(self, vid: str, key: str, value: str) -> None:
+        """Set vehicle parameter ``key`` of ``vid`` (``laneChangeModel.*``, ``junctionModel.*``, ...)."""
+        self.api.vehicle.setParameter(vid, key, value)
+
+    def set_driving_modes(self, vid: str, speed_mode: int, lane_change_mode: int) -> None:
+        """SUMO's speed mode and lane-change mode of ``vid`` (which of its own checks stay on)."""
+        self.api.vehicle.setSpeedMode(vid, speed_mode)
+        self.api.vehicle.setLaneChangeMode(vid, lane_change_mode)
+
+    def take_over(self, vid: str, speed_mode: int, lane_change_mode: int) -> None:
+        """Take vehicle ``vid`` from SUMO's driver: its checks set to the modes given (off under the RSU)."""
+        self.set_driving_modes(vid, speed_mode, lane_change_mode)
+
+    def hand_back(self, vid: str, speed_mode: int, lane_change_mode: int) -> None:
+        """Give vehicle ``vid`` back to SUMO's driver: no speed imposed (``setSpeed(-1)``), the modes given."""
+        self.api.vehicle.setSpeed(vid, -1)
+        self.set_driving_modes(vid, speed_mode, lane_change_mode)
+
+    def set_speed(self, vid: str, speed_mps: float) -> None:
+        """Impose speed ``speed_mps`` on ``vid`` until changed (-1: its driver's own again) [m/s]."""
+        self.api.vehicle.setSpeed(vid, speed_mps)
+
+    def set_acceleration(self, vid: str, accel_mps2: float, duration_s: float) -> None:
+        """Apply acceleration ``accel_mps2`` to ``vid`` for ``duration_s`` [m/s^2, s]."""
+        self.api.vehicle.setAcceleration(vid, accel_mps2, duration_s)
+
+    def move_laterally(self, vid: str, offset_m: float) -> None:
+        """Move ``vid`` sideways by ``offset_m`` under the sublane model (``changeSublane``; 0 calls off
+        a move under way) [m], + towards the higher lane index."""
+        self.api.vehicle.changeSublane(vid, offset_m)
+
+    def set_ignored_foes(self, vid: str, foes: Sequence[str]) -> None:
+        """The foes SUMO's junction model lets driver ``vid`` ignore (``junctionModel.ignoreIDs``)."""
+        self.api.vehicle.setParameter(vid, "junctionModel.ignoreIDs", " ".join(sorted(foes)))
+
+    def signal_states(self) -> dict[str, str]:
+        """State string of every traffic light (tls id -> one char per controlled link)."""
+        tl = self.api.trafficlight
+        return {t: tl.getRedYellowGreenState(t) for t in tl.getIDList()}
+
+    def signal_links(self) -> dict[str, tuple[str, int]]:
+        """Internal (or crossing) lane -> (tls id, link index) of each signalised link."""
+        tl = self.api.trafficlight
+        link_of: dict[str, tuple[str, int]] = {}
+        for tls in tl.getIDList():
+            for i, links in enumerate(tl.getControlledLinks(tls)):
+                for _from, _to, via in links:
+                    link_of[via] = (tls, i)
+        return link_of
+
+    def add_route(self, route_id: str, edges: Sequence[str]) -> None:
+        """Define route ``route_id`` over ``edges``."""
+        self.api.route.add(route_id, list(edges))
+
+    def walking_route(self, from_edge: str, to_edge: str) -> list[str]:
+        """Edges of a pedestrian's route from ``from_edge`` to ``to_edge`` (empty if none)."""
+        stages = self.api.simulation.findIntermodalRoute(from_edge, to_edge, modes="")
+        return [e for s in stages for e in s.edges]
+
+    def add_vehicle(self, vid: str, route_id: str, type_id: str, depart: str = "now", depart_lane: str = "best",
+                    depart_pos: str = "base", depart_speed: str = "max") -> None:
+        """Add vehicle ``vid`` on route ``route_id`` (SUMO's depart attributes, as strings)."""
+        self.api.vehicle.add(vid, route_id, typeID=type_id, depart=depart, departLane=depart_lane,
+                             departPos=depart_pos, departSpeed=depart_speed)
+
+    def add_person(self, pid: str, edges: Sequence[str], type_id: str, depart: float, depart_pos_m: float = 0.0,
+                   speed_mps: float | None = None) -> None:
+        """Add a walker ``pid`` along ``edges``; ``depart`` a time [s], or -3 for now (libsumo's
+        DEPARTFLAG_NOW); ``speed_mps`` None walks at its type's speed."""
+        self.api.person.add(pid, edges[0], depart_pos_m, depart=depart, typeID=type_id)
+        self.api.person.appendWalkingStage(pid, list(edges), -1, speed=-1 if speed_mps is None else speed_mps)
+
+    def remove_vehicle(self, vid: str) -> None:
+        """Take vehicle ``vid`` out of the network."""
+        self.api.vehicle.remove(vid)
+
+    def save_state(self, path: Path | str) -> None:
+        """Write the traffic state (``simulation.saveState``; persons too with
+        ``--save-state.transportables true``)."""
+        self.api.simulation.saveState(str(path))
+
+    def load_state(self, path: Path | str) -> None:
+        """Replace the traffic with a saved state (``simulation.loadState``)."""
+        self.api.simulation.loadState(str(path))
 
 
 class _captured_stderr:

@@ -52,8 +52,9 @@ class ServiceZone:
         """(n,) bool: positions within the service radius."""
         return np.linalg.norm(np.asarray(xy) - self.centre, axis=-1) <= self.rsu.service_radius_m
 
-    def update(self, users: RoadUsers, api: Any) -> list[HandoverEvent]:
-        """Take over CAVs that entered, hand back those that left; returns the events."""
+    def update(self, users: RoadUsers, sim: Any) -> list[HandoverEvent]:
+        """Take over CAVs that entered, hand back those that left (through ``sim``, the
+        :class:`~v2i2v.sim.simulation.Simulation`); returns the events."""
         events = []
         now = users.time_s
         inside = self.inside(users.xy) & users.is_cav
@@ -64,17 +65,14 @@ class ServiceZone:
             if vid not in self.controlled:
                 self.controlled[vid] = now
                 if self.takes_over:
-                    api.vehicle.setSpeedMode(vid, RSU_SPEED_MODE)
-                    api.vehicle.setLaneChangeMode(vid, RSU_LANE_CHANGE_MODE)
+                    sim.take_over(vid, RSU_SPEED_MODE, RSU_LANE_CHANGE_MODE)
                 events.append(HandoverEvent(now, "takeover", vid, *map(float, users.xy[i])))
         rows = users.index()
         for vid in sorted(set(self.controlled) - here):
             del self.controlled[vid]
             if vid in rows:
                 if self.takes_over:
-                    api.vehicle.setSpeed(vid, -1)
-                    api.vehicle.setSpeedMode(vid, OWN_SPEED_MODE)
-                    api.vehicle.setLaneChangeMode(vid, OWN_LANE_CHANGE_MODE)
+                    sim.hand_back(vid, OWN_SPEED_MODE, OWN_LANE_CHANGE_MODE)
                 events.append(HandoverEvent(now, "handback", vid, *map(float, users.xy[rows[vid]])))
             else:
                 events.append(HandoverEvent(now, "released", vid, float("nan"), float("nan")))

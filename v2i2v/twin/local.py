@@ -89,15 +89,16 @@ class LocalTwin:
         self.fused_state_s = 0.0  # time of the oldest detection in ``fused`` [s]
         self.now = 0.0
 
-    def tick(self, users: RoadUsers, api: Any, hdv_ids: Sequence[str] = ()) -> None:
+    def tick(self, users: RoadUsers, sim: Any, hdv_ids: Sequence[str] = ()) -> None:
         """Sense (on a perception tick), move reports over the links, refresh the fused view.
 
         ``hdv_ids`` are the human-driven vehicles whose drivers' sight hides foes
-        from SUMO's junction model.
+        from SUMO's junction model (set through ``sim``, the
+        :class:`~v2i2v.sim.simulation.Simulation`).
         """
         now = self.now = users.time_s
         if self._ticks % self.every == 0:
-            self._sense(users, now, api, hdv_ids if self.config.hdv_blindness else ())
+            self._sense(users, now, sim, hdv_ids if self.config.hdv_blindness else ())
         self._ticks += 1
         for msg in self.uplink.deliver(now):
             self._reports[msg.sender] = msg.payload
@@ -119,7 +120,7 @@ class LocalTwin:
         if ready is not None:
             self.fused, self.fused_state_s = ready
 
-    def _sense(self, users: RoadUsers, now: float, api: Any, hdv_ids: Sequence[str]) -> None:
+    def _sense(self, users: RoadUsers, now: float, sim: Any, hdv_ids: Sequence[str]) -> None:
         cav_rows = users.is_cav.nonzero()[0].tolist()
         cav_ids = [users.ids[i] for i in cav_rows]
         index = users.index()
@@ -143,7 +144,7 @@ class LocalTwin:
         if self.fused is not None and len(self.fused):
             self.broadcast.send(now, "rsu", "*", self.fused)
         if hdv_ids:
-            apply_ignore_ids(api, hidden_foes([index[h] for h in hdv_ids], users, views.hdv), self._ignore)
+            apply_ignore_ids(sim, hidden_foes([index[h] for h in hdv_ids], users, views.hdv), self._ignore)
 
     def onboard_view(self, cav_id: str, with_rsu: bool = False) -> RoadUsers:
         """What CAV ``cav_id``'s onboard stack sees: its own detections, plus the RSU's broadcast if ``with_rsu``."""

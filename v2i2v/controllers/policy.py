@@ -1,0 +1,109 @@
+"""``policy``: a trained policy drives the CAVs under RSU control (DESIGN.md, Learning).
+
+At each decision the RSU encodes its view with the observation/action codec
+(:class:`v2i2v.codec.Codec`: the run's own, ``ctx.codec``, when its config is the one the
+checkpoint was trained with, else one built from the checkpoint's), runs ONE batched forward
+pass of the checkpoint's actor for all controlled CAVs (in ``torch.inference_mode``, on
+``threads`` CPU threads), takes each CAV's deterministic action ``tanh(mean)`` from its own
+token row, and decodes it into a :class:`Command` with the same codec (:meth:`Codec.command`,
+the env's mapping).
+
+Latency, per decision, with :func:`time.perf_counter`:
+
+- ``T_obs``: from the view to the token matrix (the observation codec);
+- ``T_dec``: from the observation ready to the commands returned (the forward pass and the
+  action mapping), the decision latency of the paper.
+
+:meth:`PolicyController.stats` gives their p50/p99 (and the mean), which the run's
+``summary.json`` carries. Torch is imported when a checkpoint is loaded, not with this module.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+
+from v2i2v.controllers.base import Command, ControlContext, Controller
+from v2i2v.world import RoadUsers
+
+
+@dataclass(frozen=True)
+class PolicyConfig:
+    """Settings of the ``policy`` controller."""
+
+    checkpoint: str | None = None  # path of the checkpoint to run (``--policy PATH``)
+    threads: int = 1  # torch CPU threads of the forward pass [-]
+
+    def __post_init__(self) -> None:
+        if self.threads < 1:
+            raise ValueError(f"threads must be at least 1, got {self.threads}")
+
+
+class PolicyController(Controller):
+    """Runs a checkpoint's actor for every CAV the RSU controls (see the module doc)."""
+
+    name = "policy"
+    config_type = PolicyConfig
+    takes_over = True
+
+    def __init__(self, config: PolicyConfig | None = None) -> None:
+        self.config = config or PolicyConfig()
+        self.checkpoint = None
+        self.actor = None
+        if self.config.checkpoint is not None:
+            self.load(self.config.checkpoint)
+        self.t_obs_s: list[float] = []
+        self.t_dec_s: list[float] = []
+
+    def load(self, path: str) -> None:
+        """Load the checkpoint at ``path`` (a CheckpointError names a missing file or a mismatch)."""
+        from v2i2v.learn.checkpoint import load_checkpoint
+
+        self.checkpoint = load_checkpoint(path)
+        self.actor = self.checkpoint.actor()
+
+    def reset(self, ctx: ControlContext) -> None:
+        super().reset(ctx)
+        if self.actor is None:
+            raise ValueError("the policy controller needs a checkpoint (--policy PATH)")
+        import torch
+
+        from v2i2v.codec import Codec
+
+        torch.set_num_threads(self.config.threads)  # the RSU's decision runs on this many cores
+        self._torch = torch
+        wanted = self.checkpoint.codec
+        self.codec = ctx.codec if ctx.codec is not None and ctx.codec.config == wanted else Codec(ctx.site, wanted)
+        self.t_obs_s, self.t_dec_s = [], []
+
+    def act(self, view: RoadUsers, controlled: Sequence[str]) -> dict[str, Command]:
+        torch, codec = self._torch, self.codec
+        t0 = time.perf_counter()
+        obs = codec.observe_context(view, controlled, self.ctx)
+        t1 = time.perf_counter()
+        with torch.inference_mode():
+            tokens = torch.from_numpy(obs.tokens).unsqueeze(0)  # (1, E, F)
+            mask = torch.from_numpy(obs.mask).unsqueeze(0)  # (1, E)
+            actions = self.actor(tokens, mask)[0, :obs.n_controlled].numpy()  # (n_controlled, 2)
+        lanes = dict(zip(view.ids, view.lane)) if view.lane else {}
+        commands = {vid: codec.command(actions[k], lanes.get(vid, ""))
+                    for k, vid in enumerate(obs.ids[:obs.n_controlled])}
+        t2 = time.perf_counter()
+        self.t_obs_s.append(t1 - t0)
+        self.t_dec_s.append(t2 - t1)
+        return commands
+
+    def stats(self) -> dict[str, Any]:
+        """Decision latency: p50, p99 and mean of T_dec and T_obs over the run's decisions [s]."""
+        out: dict[str, Any] = {"decisions": len(self.t_dec_s)}
+        for name, values in (("t_dec", self.t_dec_s), ("t_obs", self.t_obs_s)):
+            v = np.asarray(values)
+            out.update({f"{name}_p50_s": float(np.percentile(v, 50)) if len(v) else None,
+                        f"{name}_p99_s": float(np.percentile(v, 99)) if len(v) else None,
+                        f"{name}_mean_s": float(v.mean()) if len(v) else None})
+        if self.checkpoint is not None:
+            out.update(checkpoint=str(self.checkpoint.path), threads=self.config.threads)
+        return out
