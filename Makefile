@@ -1,10 +1,11 @@
-# v2i2v: make demo (a short simulation), make test (the test suite), make nets, make bench, make dist (the wheel)
+# v2i2v: make demo (a short simulation), make test (the test suite), make nets, make bench, make eval (the paper's
+# matrix and its report), make dist (the wheel)
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install test demo nets bench dist clean
+.PHONY: install test demo nets bench eval dist clean
 
 install: $(STAMP)
 
@@ -24,6 +25,16 @@ nets: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python -m v2i2v.bench
+
+# the paper's matrix: three sites, every controller, 2000 passages, seed 0; rerunning resumes it
+EVAL_OUT ?= runs/eval
+EVAL_CONTROLLERS ?= rule,rsu-fcfs,autoware,coop-perception,policy
+EVAL_WORKERS ?= 2
+EVAL_POLICY ?=
+eval: $(STAMP)
+	$(BIN)/v2i2v evaluate --sites hyogo,fukuoka,tokushima --controllers $(EVAL_CONTROLLERS) --seeds 0 \
+	    --passages 2000 --workers $(EVAL_WORKERS) --out $(EVAL_OUT) $(if $(EVAL_POLICY),--policy $(EVAL_POLICY))
+	$(BIN)/v2i2v report $(EVAL_OUT)
 
 # the wheel (bundled sites included, see setup.py) into dist/; no build isolation, so no download
 dist: $(STAMP)

@@ -205,8 +205,8 @@ def test_evaluate_runs_a_small_batch_in_processes(tmp_path):
     runs = pd.read_csv(out / "runs.csv")
     assert list(runs["seed"]) == [0, 1] and (runs["passages"] == 1).all()
     table = pd.read_csv(out / "table.csv")
-    assert len(table) == 1 and "conflict_rate_mean" in table.columns
-    assert (out / "hyogo" / "rule" / "seed1" / "passages.parquet").exists()
+    assert len(table) == 1 and "conflict_rate" in table.columns and list(table["runs"]) == [2]
+    assert (out / "hyogo" / "rule" / "delay0.05-loss0" / "seed1" / "passages.parquet").exists()
 
 
 def test_evaluate_rejects_unknown_site(tmp_path):

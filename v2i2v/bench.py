@@ -264,6 +264,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--env-agents", type=int, nargs="+", default=[1, 3, 6], help="CAVs per env episode")
     parser.add_argument("--env-episodes", type=int, default=3, help="episodes per agent count (0: skip the env)")
     parser.add_argument("--env-only", action="store_true", help="only the learning env's costs")
+    parser.add_argument("--speedup-passages", type=int, default=5,
+                        help="passages per job of the 1-vs-2-worker batch (0: skip it)")
+    parser.add_argument("--passages-wall", type=int, default=0,
+                        help="also time a run of this many passages per site and controller (200: long; 0: skip)")
     args = parser.parse_args(argv)
     if not args.sim_seconds > 0:
         parser.error("--sim-seconds must be positive")
@@ -298,8 +302,25 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     if env_results:
         console.print(_env_table(env_results))
 
+    from v2i2v.bench_batch import passage_walls, worker_speedup
+
+    speedup = None
+    if args.speedup_passages > 0 and not args.env_only:  # 4 jobs: 2 sites x 2 seeds of the first controller
+        console.log(f"evaluate batch: 1 worker, then 2 ({args.speedup_passages} passages per job)")
+        speedup = worker_speedup(sites[:2], controllers[:1], [0, 1], args.speedup_passages)
+        console.print(f"2 workers over 1: {speedup['speedup']:.2f}x ({speedup['wall_1_worker_s']:.1f} s -> "
+                      f"{speedup['wall_2_workers_s']:.1f} s, {speedup['jobs']} jobs)")
+    walls = []
+    if args.passages_wall > 0 and not args.env_only:
+        console.log(f"{args.passages_wall} passages per site and controller")
+        walls = passage_walls(sites, controllers, args.passages_wall, seed=args.seed)
+        for w in walls:
+            console.print(f"{w['site']} / {w['controller']}: {w['passages']} passages in {w['wall_s']:.1f} s")
+
     out = {
         "sim_seconds": args.sim_seconds,
+        "worker_speedup": speedup,
+        "passage_wall": walls,
         "seed": args.seed,
         "cases": [r.as_dict() for r in results],
         "env": [r.as_dict() for r in env_results],

@@ -264,6 +264,7 @@ def evaluate(
     workers: int = typer.Option(2, "--workers", help="Parallel jobs (processes, or CPUs of a local Ray)."),
     backend: str = typer.Option("process", "--backend", help="process (spawned processes) or ray (Ray tasks; pip install 'v2i2v[ray]')."),
     address: Optional[str] = typer.Option(None, "--address", help="--backend ray: the cluster ('auto': the running one; default: a local one for the batch)."),
+    policy: Optional[Path] = typer.Option(None, "--policy", help="Checkpoint of the policy controller's jobs."),
     max_sim_time: Optional[float] = typer.Option(None, "--max-sim-time", help="Stop a run after this much simulated time [s] (default 300 s per passage)."),
     out: Path = typer.Option(Path("runs/eval"), "--out", help="Output folder."),
     overwrite: bool = typer.Option(False, "--overwrite", help="Run every job again, replacing finished runs in --out."),
@@ -297,8 +298,11 @@ def evaluate(
         base = RunConfig(site=site_list[0], passages=passages, scenario=scenario, scenario_pedestrian=pedestrian,
                          max_sim_time_s=max_sim_time)
         settings = settings_for(parse_values(delay, "--delay"), parse_values(loss, "--loss"))
-        jobs = jobs_for(base, site_list, [c.strip() for c in controllers.split(",") if c.strip()],
-                        parse_seeds(seeds), out, settings, loss_model)
+        controller_list = [c.strip() for c in controllers.split(",") if c.strip()]
+        if policy is not None and "policy" not in controller_list:
+            raise ValueError("--policy is the checkpoint of the policy controller, which --controllers does not name")
+        jobs = jobs_for(base, site_list, controller_list, parse_seeds(seeds), out, settings, loss_model,
+                        {"policy": {"checkpoint": str(policy)}} if policy is not None else None)
         todo, outcomes = plan(jobs, overwrite)
     except (ConfigError, OutputError, ValueError) as exc:
         fail(str(exc))

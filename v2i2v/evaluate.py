@@ -112,8 +112,10 @@ def settings_for(delays: Iterable[float], losses: Iterable[float]) -> list[Setti
 
 
 def jobs_for(base: RunConfig, sites: Iterable[str], controllers: Iterable[str], seeds: Iterable[int], out: Path,
-             settings: Iterable[Setting] | None = None, loss_model: str = "bernoulli") -> list[Job]:
-    """The cross product of sites, controllers, channel settings and seeds over ``base``."""
+             settings: Iterable[Setting] | None = None, loss_model: str = "bernoulli",
+             controller_options: dict[str, dict[str, Any]] | None = None) -> list[Job]:
+    """The cross product of sites, controllers, channel settings and seeds over ``base``;
+    ``controller_options``: a controller's config settings by its name (policy: its checkpoint)."""
     settings = list(settings) if settings is not None else [Setting(base.downlink.delay_s, base.downlink.loss_prob)]
     jobs = []
     for site in sites:
@@ -122,7 +124,9 @@ def jobs_for(base: RunConfig, sites: Iterable[str], controllers: Iterable[str], 
                 for seed in seeds:
                     link = replace(base.downlink, delay_s=setting.delay_s, loss_prob=setting.loss_prob,
                                    loss="none" if setting.loss_prob == 0 else loss_model)
-                    cfg = replace(base, site=site, controller=controller, seed=seed, downlink=link)
+                    options = (controller_options or {}).get(controller, base.controller_options)
+                    cfg = replace(base, site=site, controller=controller, seed=seed, downlink=link,
+                                  controller_options=dict(options))
                     cfg.validate()
                     folder = (Path(out) / f"{site}{'-' + base.scenario if base.scenario else ''}" / controller
                               / setting.label / f"seed{seed}")

@@ -87,7 +87,7 @@ def fig8(passages: pd.DataFrame, site: str, title: str, path: Path) -> None:
     fig.legend(handles, labels, loc="lower center", ncol=max(len(labels), 1), frameon=False, fontsize=11,
                title="controller")
     fig.suptitle(title, fontsize=13)
-    fig.tight_layout(rect=(0, 0.05, 1, 0.96))
+    fig.tight_layout(rect=(0, 0.08, 1, 0.96))
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -124,7 +124,7 @@ def bars(table: pd.DataFrame, title: str, path: Path) -> None:
     fig.legend(handles, labels, loc="lower center", ncol=max(len(labels), 1), frameon=False, fontsize=11,
                title="controller")
     fig.suptitle(f"{title}; error bars: 95 % confidence interval", fontsize=13)
-    fig.tight_layout(rect=(0, 0.08, 1, 0.94))
+    fig.tight_layout(rect=(0, 0.14, 1, 0.94))
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -143,7 +143,7 @@ def delay_sweep(table: pd.DataFrame, title: str, path: Path) -> None:
     loss = table["loss_prob"].iloc[0]
     table = table[table["loss_prob"] == loss]
     sites = list(dict.fromkeys(table["site"]))
-    fig, axes = plt.subplots(len(sites), len(SWEEP), figsize=(11, 3.6 * len(sites)), squeeze=False)
+    fig, axes = plt.subplots(len(sites), len(SWEEP), figsize=(11, max(3.6 * len(sites), 4.8)), squeeze=False)
     for row, site in zip(axes, sites):
         for ax, (col, ci, label) in zip(row, SWEEP):
             groups = list(table[table["site"] == site].groupby("controller", sort=False))
@@ -164,7 +164,7 @@ def delay_sweep(table: pd.DataFrame, title: str, path: Path) -> None:
     fig.legend(handles, labels, loc="lower center", ncol=max(len(labels), 1), frameon=False, fontsize=11,
                title="controller")
     fig.suptitle(f"{title}: latency robustness (loss {100 * loss:g} %, error bars: 95 % CI)", fontsize=13)
-    fig.tight_layout(rect=(0, 0.06, 1, 0.95))
+    fig.tight_layout(rect=(0, 0.09, 1, 0.95))
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
