@@ -3,7 +3,7 @@
     python benchmarks/figures.py runs/sites500 [--first 200]
     python benchmarks/figures.py runs/poc --vehicle cav1
 
-Reads every <site>/<controller>/seed*/passages.parquet below the folder and
+Reads every <site>/<controller>/[<setting>/]seed*/passages.parquet below the folder and
 prints, per site and controller, the conflict rate, collisions and mean travel
 time over the first N passages (all by default), computed with the same
 `summarize` as the runs themselves. With ``--vehicle``, the proof-of-concept
@@ -46,9 +46,11 @@ def main() -> None:
 
 
 def _runs(folder: Path):
-    """((site, controller, seed folder), passages) of every run below ``folder``."""
-    for path in sorted(folder.glob("*/*/seed*/passages.parquet")):
-        yield (path.parts[-4], path.parts[-3], path.parts[-2]), pd.read_parquet(path)
+    """((site, controller, seed folder), passages) of every run below ``folder``: the layout of
+    ``v2i2v evaluate`` (``<site>/<controller>/<setting>/seed<k>/``) and the older one without the setting."""
+    for path in sorted(folder.glob("**/seed*/passages.parquet")):
+        rel = path.relative_to(folder).parts
+        yield (rel[0], rel[1], rel[-2]), pd.read_parquet(path)
 
 
 def _mean_std(values: pd.Series) -> str:

@@ -13,7 +13,7 @@ from v2i2v.learn.checkpoint import load_checkpoint
 from v2i2v.learn.cql_bc.config import PAPER, CQLBCConfig, load_config
 from v2i2v.learn.cql_bc.trainer import TensorData, save, train
 
-TINY = CQLBCConfig(hidden=16, heads=2, layers=1, batch_size=32, epochs=10, n_actions=8, threads=1, dropout=0.0,
+TINY = CQLBCConfig(hidden=16, heads=2, layers=1, batch_size=32, epochs=10, n_actions=8, threads=1, dropout=0.0, holdout_share=0.0,
                    critic_lr=3e-3, actor_lr=1e-3)
 
 

@@ -45,19 +45,24 @@ def test_simulate_with_the_policy_controller_runs_passages_and_reports_t_dec(che
     assert stats["threads"] == 1 and stats["checkpoint"] == str(checkpoint)
 
 
-def test_one_forward_pass_gives_every_controlled_cav_its_decoded_action(checkpoint):
+def _controlled_scene(checkpoint, **options):
     cosim = CoSimulation(RunConfig(site="campus", controller="policy",
-                                   controller_options={"checkpoint": str(checkpoint)}, passages=1))
+                                   controller_options={"checkpoint": str(checkpoint), **options}, passages=1))
     cosim.start()
+    for _ in range(400):  # until a CAV is under RSU control
+        cosim.step()
+        if len(cosim.zone.controlled) >= 1:
+            break
+    controlled = sorted(cosim.zone.controlled)
+    assert controlled, "no CAV reached the RSU's zone"
+    cosim.controller.ctx.cav_routes = {v: cosim.demand.route_of[v] for v in controlled}
+    return cosim, controlled
+
+
+def test_one_forward_pass_gives_every_controlled_cav_its_decoded_action(checkpoint):
+    cosim, controlled = _controlled_scene(checkpoint, per_cav=False)  # one joint observation
     try:
-        for _ in range(400):  # until a CAV is under RSU control
-            cosim.step()
-            if len(cosim.zone.controlled) >= 1:
-                break
-        controlled = sorted(cosim.zone.controlled)
-        assert controlled, "no CAV reached the RSU's zone"
         ctrl = cosim.controller
-        ctrl.ctx.cav_routes = {v: cosim.demand.route_of[v] for v in controlled}
         commands = ctrl.act(cosim.view(), controlled)
         obs = cosim.codec.observe_context(cosim.view(), controlled, ctrl.ctx)
         with torch.inference_mode():
@@ -68,6 +73,27 @@ def test_one_forward_pass_gives_every_controlled_cav_its_decoded_action(checkpoi
             assert commands[vid] == cosim.codec.command(a[k], lanes[vid])
         np.testing.assert_allclose(a[: obs.n_controlled], np.tile(ACTION, (obs.n_controlled, 1)), atol=0.05)
         assert ctrl.codec is cosim.codec  # trained with the run's codec config: the run's codec is used
+    finally:
+        cosim.close()
+
+
+def test_an_offline_checkpoint_sees_each_cav_as_the_one_cav_of_its_training_scenes(checkpoint):
+    cosim, controlled = _controlled_scene(checkpoint)  # per_cav from the checkpoint: CQL + BC -> True
+    try:
+        ctrl = cosim.controller
+        assert ctrl.per_cav and ctrl.stats()["per_cav"] is True
+        view = cosim.view()
+        commands = ctrl.act(view, controlled)
+        as_trained = dataclasses.replace(view, is_cav=np.zeros(len(view), dtype=bool))
+        lanes = dict(zip(view.ids, view.lane))
+        assert set(commands) == set(controlled)
+        for vid in controlled:
+            obs = cosim.codec.observe(as_trained, [vid], ctrl.ctx.cav_routes, ctrl.ctx.signals)
+            assert obs.ids[0] == vid and obs.n_controlled == 1
+            assert obs.tokens[1:, 1].max(initial=0.0) == 0.0  # no other token is a CAV
+            with torch.inference_mode():
+                a = ctrl.actor(torch.from_numpy(obs.tokens)[None], torch.from_numpy(obs.mask)[None])[0, 0].numpy()
+            assert commands[vid] == cosim.codec.command(a, lanes[vid])
     finally:
         cosim.close()
 

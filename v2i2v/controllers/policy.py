@@ -20,6 +20,7 @@ Latency, per decision, with :func:`time.perf_counter`:
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 from typing import Any, Sequence
@@ -36,6 +37,10 @@ class PolicyConfig:
 
     checkpoint: str | None = None  # path of the checkpoint to run (``--policy PATH``)
     threads: int = 1  # torch CPU threads of the forward pass [-]
+    # one observation per controlled CAV with it as the only controlled one (row 0) and the other
+    # CAVs as the vehicles its training data held, instead of one joint observation; None: what
+    # the checkpoint was trained on (an offline CQL + BC one: single-CAV transitions) [-]
+    per_cav: bool | None = None
 
     def __post_init__(self) -> None:
         if self.threads < 1:
@@ -77,20 +82,33 @@ class PolicyController(Controller):
         self._torch = torch
         wanted = self.checkpoint.codec
         self.codec = ctx.codec if ctx.codec is not None and ctx.codec.config == wanted else Codec(ctx.site, wanted)
+        self.per_cav = self.config.per_cav if self.config.per_cav is not None else self.checkpoint.single_cav
         self.t_obs_s, self.t_dec_s = [], []
 
     def act(self, view: RoadUsers, controlled: Sequence[str]) -> dict[str, Command]:
         torch, codec = self._torch, self.codec
         t0 = time.perf_counter()
-        obs = codec.observe_context(view, controlled, self.ctx)
+        if self.per_cav:
+            # the data's scenes had one CAV (the ego, row 0) among human-driven vehicles
+            as_trained = dataclasses.replace(view, is_cav=np.zeros(len(view), dtype=bool))
+            rows = [codec.observe(as_trained, [vid], self.ctx.cav_routes, self.ctx.signals)
+                    for vid in sorted(set(controlled) & set(view.ids))]
+            rows = [o for o in rows if o.n_controlled]
+            ids = [o.ids[0] for o in rows]
+            tokens_np = np.stack([o.tokens for o in rows]) if rows else None  # (n, E, F)
+            mask_np = np.stack([o.mask for o in rows]) if rows else None  # (n, E)
+        else:
+            obs = codec.observe_context(view, controlled, self.ctx)
+            ids = list(obs.ids[:obs.n_controlled])
+            tokens_np, mask_np = obs.tokens[None], obs.mask[None]  # (1, E, F), (1, E)
         t1 = time.perf_counter()
-        with torch.inference_mode():
-            tokens = torch.from_numpy(obs.tokens).unsqueeze(0)  # (1, E, F)
-            mask = torch.from_numpy(obs.mask).unsqueeze(0)  # (1, E)
-            actions = self.actor(tokens, mask)[0, :obs.n_controlled].numpy()  # (n_controlled, 2)
+        actions = np.zeros((0, 2))
+        if ids:
+            with torch.inference_mode():
+                out = self.actor(torch.from_numpy(tokens_np), torch.from_numpy(mask_np))  # (b, E, 2)
+                actions = (out[:, 0] if self.per_cav else out[0, :len(ids)]).numpy()  # (n_controlled, 2)
         lanes = dict(zip(view.ids, view.lane)) if view.lane else {}
-        commands = {vid: codec.command(actions[k], lanes.get(vid, ""))
-                    for k, vid in enumerate(obs.ids[:obs.n_controlled])}
+        commands = {vid: codec.command(actions[k], lanes.get(vid, "")) for k, vid in enumerate(ids)}
         t2 = time.perf_counter()
         self.t_obs_s.append(t1 - t0)
         self.t_dec_s.append(t2 - t1)
@@ -105,5 +123,5 @@ class PolicyController(Controller):
                         f"{name}_p99_s": float(np.percentile(v, 99)) if len(v) else None,
                         f"{name}_mean_s": float(v.mean()) if len(v) else None})
         if self.checkpoint is not None:
-            out.update(checkpoint=str(self.checkpoint.path), threads=self.config.threads)
+            out.update(checkpoint=str(self.checkpoint.path), threads=self.config.threads, per_cav=bool(self.per_cav))
         return out

@@ -54,6 +54,12 @@ class Checkpoint:
     extra: dict[str, Any]
 
     @property
+    def single_cav(self) -> bool:
+        """Whether the policy was trained on observations with one controlled CAV, in row 0 (offline
+        CQL + BC: each transition replays one recorded vehicle as the CAV)."""
+        return bool(self.extra.get("single_cav", self.algorithm == "cql_bc"))
+
+    @property
     def codec(self) -> CodecConfig:
         """The observation/action codec the policy was trained with."""
         return CodecConfig(observation=self.observation, accel_mapping=self.accel_mapping)  # type: ignore[arg-type]

@@ -1,38 +1,71 @@
 """The normalized return of an offline policy (paper: about 112 % of the demonstrators').
 
-Definition (undiscounted, in the env's reward units, :mod:`v2i2v.env.reward`):
+D4RL's normalized score, which stays meaningful when returns are negative (the env's are, on
+average: its safety term costs more than the progress term earns)::
 
-- demonstrators' return: for each recorded vehicle track of the transitions (a run of rows of
-  one track id, up to its ``done``), the sum of its transitions' rewards (the env's reward of each step of the track replayed as a CAV under
-  the RSU); their mean over the tracks;
-- policy's return: the checkpoint's actor (deterministic action) drives the CAV of
-  ``episodes`` single-CAV episodes of the env on the recorded site (``n_cavs`` 1, episode
-  seeds ``seed, seed+1, ...``); the sum of the team reward over each episode; their mean;
-- normalized return = policy's mean / demonstrators' mean (a share; x100 for %). It is
-  undefined (None) when the demonstrators' mean is not positive.
+    normalized = 100 * (R_policy - R_reference) / (R_demonstrators - R_reference)   [%]
+
+0 % is the reference policy, 100 % the demonstrators; above 100 % beats them. All returns are
+undiscounted sums of the env's team reward (:mod:`v2i2v.env.reward`, the paper's coefficients).
+
+- R_policy: the checkpoint's actor (deterministic action ``tanh(mean)``, the CAV's own token
+  row) drives the CAV of ``episodes`` single-CAV episodes of the env on the site (``n_cavs`` 1,
+  episode seeds ``seed, seed+1, ...``); the mean of their returns.
+- R_reference: the SAME episodes (the same seeds give the same warm traffic state, placement
+  and draws up to the first action) driven by a reference policy: ``random`` (D4RL's: uniform
+  actions in [-1, 1]^2, from ``seed``) or ``zero`` (``[0, 0]``: hold speed, keep lateral).
+- R_demonstrators: the recorded drivers' own return: for each vehicle track of the transitions
+  (a run of rows of one track id, up to its ``done``) the sum of its transitions' rewards (the
+  env's reward of each decision of the track replayed as a CAV under the RSU, success bonus
+  included), their mean. NOT the same episodes as the two above: the env cannot have SUMO's
+  driver model drive an episode's CAV under its reward (its service zone takes over every CAV
+  it scores), so the demonstrators are scored on the recorded traffic, the same site, service
+  area and reward. :attr:`NormalizedReturn.demonstrator_source` says so in every result.
+
+``normalized`` is None when R_demonstrators equals R_reference (no scale).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Literal
 
 import numpy as np
 
 from v2i2v.learn.data.transitions import Transitions
 
+Reference = Literal["random", "zero"]
+REFERENCES = ("random", "zero")
+DEMONSTRATOR_SOURCE = ("replayed recorded tracks (the recording's own traffic, not the env episodes): "
+                       "mean over tracks of the summed env reward from takeover to hand-back")
+
 
 @dataclass(frozen=True)
 class NormalizedReturn:
-    """The policy's return against the demonstrators' (see the module doc)."""
+    """The policy's return between a reference policy's and the demonstrators' (see the module doc)."""
 
-    policy_mean: float  # mean episode return of the policy [reward units]
+    normalized: float | None  # 100 (R_policy - R_reference) / (R_demonstrators - R_reference) [%]
+    policy_mean: float  # R_policy, mean episode return of the policy [reward units]
     policy_returns: tuple[float, ...]  # each episode's return
-    demonstrator_mean: float  # mean track return of the recorded vehicles [reward units]
+    end_reasons: tuple[str, ...]  # each policy episode's env end reason
+    reference: str  # the reference policy: random or zero
+    reference_mean: float  # R_reference, on the same episodes [reward units]
+    reference_returns: tuple[float, ...]  # each episode's return
+    reference_end_reasons: tuple[str, ...]  # each reference episode's env end reason
+    demonstrator_mean: float  # R_demonstrators, mean track return of the recorded vehicles [reward units]
     demonstrator_tracks: int  # tracks averaged
-    normalized: float | None  # policy_mean / demonstrator_mean (None if that is not positive)
-    end_reasons: tuple[str, ...]  # each episode's env end reason
+    demonstrator_source: str  # what the demonstrators' return is computed on
+    episodes: int  # env episodes of each policy [-]
+    seed: int  # seed of the first episode [-]
+
+
+def normalized_score(policy: float, reference: float, demonstrators: float) -> float | None:
+    """100 (policy - reference) / (demonstrators - reference) [%]; None where the last two are equal."""
+    scale = demonstrators - reference
+    if not np.isfinite(scale) or abs(scale) < 1e-9:
+        return None
+    return float(100.0 * (policy - reference) / scale)
 
 
 def demonstrator_returns(data: Transitions) -> np.ndarray:
@@ -45,19 +78,18 @@ def demonstrator_returns(data: Transitions) -> np.ndarray:
     return np.bincount(np.cumsum(new) - 1, weights=data.reward.astype(float))
 
 
-def policy_returns(checkpoint: Path, site: str, episodes: int, seed: int = 0,
-                   on_episode: Callable[[int], None] | None = None) -> tuple[list[float], list[str]]:
-    """The checkpoint's actor driving single-CAV episodes of the env at ``site``: each episode's return."""
-    import torch
+Act = Callable[[dict], np.ndarray]
+"""A driver of the env's agents: an agent's observation -> its action [a_long, a_lat]."""
 
+
+def episode_returns(site: str, act: Act, episodes: int, seed: int = 0, env_config=None,
+                    on_episode: Callable[[int], None] | None = None) -> tuple[list[float], list[str]]:
+    """``act`` driving single-CAV episodes ``seed, seed+1, ...`` of the env at ``site``: each
+    episode's return and end reason."""
     from v2i2v.env.config import EnvConfig
     from v2i2v.env.parallel import V2IParallelEnv
-    from v2i2v.learn.checkpoint import load_checkpoint
 
-    ckpt = load_checkpoint(checkpoint)
-    actor = ckpt.actor()
-    env = V2IParallelEnv(site, EnvConfig(n_cavs=1, observation=ckpt.observation,
-                                         accel_mapping=ckpt.accel_mapping))  # type: ignore[arg-type]
+    env = V2IParallelEnv(site, env_config if env_config is not None else EnvConfig(n_cavs=1))
     returns, reasons = [], []
     try:
         for k in range(episodes):
@@ -65,12 +97,7 @@ def policy_returns(checkpoint: Path, site: str, episodes: int, seed: int = 0,
             total = 0.0
             while env.agents:
                 acting = list(env.agents)
-                first = obs[acting[0]]  # every agent sees the same token set
-                with torch.inference_mode():
-                    a = actor(torch.from_numpy(first["tokens"])[None],
-                              torch.from_numpy(first["mask"].astype(bool))[None])[0].numpy()  # (E, 2)
-                actions = {v: a[obs[v]["agent_index"]] for v in acting if obs[v]["agent_index"] < len(a)}
-                obs, rewards, _, _, _ = env.step(actions)
+                obs, rewards, _, _, _ = env.step({v: act(obs[v]) for v in acting})
                 total += float(rewards.get(acting[0], 0.0))  # the team reward of the agents that acted
             returns.append(total)
             reasons.append(str(env.end_reason))
@@ -81,13 +108,54 @@ def policy_returns(checkpoint: Path, site: str, episodes: int, seed: int = 0,
     return returns, reasons
 
 
+def actor_driver(checkpoint: Path) -> tuple[Act, object]:
+    """The checkpoint's deterministic actor as an :data:`Act`, and the env config it needs."""
+    import torch
+
+    from v2i2v.env.config import EnvConfig
+    from v2i2v.learn.checkpoint import load_checkpoint
+
+    ckpt = load_checkpoint(checkpoint)
+    actor = ckpt.actor()
+
+    def act(o: dict) -> np.ndarray:
+        row = int(o["agent_index"])
+        if row >= len(o["mask"]):
+            return np.zeros(2)  # its CAV left the view (final step): nothing to decide
+        with torch.inference_mode():
+            out = actor(torch.from_numpy(o["tokens"])[None], torch.from_numpy(o["mask"].astype(bool))[None])
+        return out[0, row].numpy()
+
+    return act, EnvConfig(n_cavs=1, observation=ckpt.observation, accel_mapping=ckpt.accel_mapping)  # type: ignore[arg-type]
+
+
+def reference_driver(kind: str, seed: int) -> Act:
+    """The reference policy ``kind``: uniform random actions (seeded) or zero actions."""
+    if kind not in REFERENCES:
+        raise ValueError(f"reference must be one of {', '.join(REFERENCES)}, got {kind!r}")
+    if kind == "zero":
+        return lambda o: np.zeros(2)
+    rng = np.random.default_rng([seed, 17])
+    return lambda o: rng.uniform(-1.0, 1.0, size=2)
+
+
 def normalized_return(checkpoint: Path, data: Transitions, site: str, episodes: int, seed: int = 0,
+                      reference: str = "random",
                       on_episode: Callable[[int], None] | None = None) -> NormalizedReturn:
-    """The policy's mean episode return over the demonstrators' mean track return (module doc)."""
+    """The policy's normalized return (module doc): its episodes, the reference's on the same
+    episodes, the demonstrators' tracks."""
+    if episodes < 1:
+        raise ValueError(f"episodes must be at least 1, got {episodes}")
+    ref_act = reference_driver(reference, seed)
     demo = demonstrator_returns(data)
-    returns, reasons = policy_returns(checkpoint, site, episodes, seed, on_episode)
+    act, env_config = actor_driver(checkpoint)
+    returns, reasons = episode_returns(site, act, episodes, seed, env_config, on_episode)
+    ref_returns, ref_reasons = episode_returns(site, ref_act, episodes, seed, env_config, on_episode)
     demo_mean = float(demo.mean()) if len(demo) else float("nan")
-    mean = float(np.mean(returns)) if returns else float("nan")
-    return NormalizedReturn(policy_mean=mean, policy_returns=tuple(returns), demonstrator_mean=demo_mean,
-                            demonstrator_tracks=len(demo),
-                            normalized=mean / demo_mean if demo_mean > 0 else None, end_reasons=tuple(reasons))
+    mean, ref_mean = float(np.mean(returns)), float(np.mean(ref_returns))
+    return NormalizedReturn(
+        normalized=normalized_score(mean, ref_mean, demo_mean), policy_mean=mean, policy_returns=tuple(returns),
+        end_reasons=tuple(reasons), reference=reference, reference_mean=ref_mean,
+        reference_returns=tuple(ref_returns), reference_end_reasons=tuple(ref_reasons),
+        demonstrator_mean=demo_mean, demonstrator_tracks=len(demo), demonstrator_source=DEMONSTRATOR_SOURCE,
+        episodes=episodes, seed=seed)

@@ -4,8 +4,8 @@
   the transitions of a recording (``--data`` is a transitions ``.npz`` or a ``v2i2v record`` data
   folder, whose ``transitions.npz`` is built from its recordings when missing or stale); writes the checkpoint, ``<stem>.curves.csv`` (per-epoch losses) and
   ``<stem>.curves.png`` beside it; ``--eval-episodes K`` then measures the normalized return.
-- ``v2i2v train evaluate-offline --policy P --data D --site S --episodes K``: the normalized
-  return of a checkpoint (:mod:`v2i2v.learn.normalized`).
+- ``v2i2v train evaluate-offline --policy P --data D --site S --episodes K [--reference random|zero]``:
+  the normalized return of a checkpoint, D4RL's score (:mod:`v2i2v.learn.normalized`).
 """
 
 from __future__ import annotations
@@ -107,6 +107,9 @@ def offline(
     console.print(f"final epoch: Q1 {last['q1']:.4g} (TD {last['td1']:.4g}, conservative {last['conservative1']:.4g}), "
                   f"Q2 {last['q2']:.4g}, BC {last['bc']:.4g}, actor value {last['actor_value']:.4g}; "
                   f"{last['wall_s']:.0f} s")
+    if "heldout_bc" in last:
+        console.print(f"actor vs the data on {len(result.heldout_tracks)} held-out tracks: BC {last['heldout_bc']:.4g}, "
+                      f"RMS error a_long {last['heldout_long_rmse']:.3g}, a_lat {last['heldout_lat_rmse']:.3g}")
     console.print(f"checkpoint {out}; curves {csv}, {png}")
     if eval_episodes > 0:
         _evaluate(out, transitions, _site_of(transitions.meta, site), eval_episodes, 0, console)
@@ -116,11 +119,12 @@ def offline(
 def evaluate_offline(
     policy: Path = typer.Option(..., "--policy", help="Checkpoint to evaluate."),
     data: Path = typer.Option(..., "--data", help="The demonstrators' transitions (file or data folder)."),
-    episodes: int = typer.Option(5, "--episodes", help="Single-CAV env episodes the policy drives."),
+    episodes: int = typer.Option(5, "--episodes", help="Single-CAV env episodes the policy, and then the reference, drive."),
     site: Optional[str] = typer.Option(None, "--site", help="Site of the episodes (default: the data's)."),
     seed: int = typer.Option(0, "--seed", help="Seed of the first episode."),
+    reference: str = typer.Option("random", "--reference", help="Reference policy (0 %): random (uniform actions, D4RL's) or zero."),
 ) -> None:
-    """The normalized return: the policy's mean episode return over the demonstrators' mean track return."""
+    """The normalized return, D4RL's score: 100 (R_policy - R_ref) / (R_demonstrators - R_ref) [%]."""
     from rich.console import Console
 
     try:
@@ -128,24 +132,31 @@ def evaluate_offline(
     except (ValueError, FileNotFoundError) as exc:
         _fail(str(exc))
         return
-    _evaluate(policy, transitions, _site_of(transitions.meta, site), episodes, seed, Console())
+    _evaluate(policy, transitions, _site_of(transitions.meta, site), episodes, seed, Console(), reference)
 
 
-def _evaluate(policy: Path, transitions, site: Optional[str], episodes: int, seed: int, console) -> None:
+def _evaluate(policy: Path, transitions, site: Optional[str], episodes: int, seed: int, console,
+              reference: str = "random") -> None:
     from v2i2v.learn.normalized import normalized_return
 
     if site is None:
         _fail("the data names no site: pass --site")
     try:
-        with console.status(f"{episodes} episodes on {site}"):
-            result = normalized_return(policy, transitions, site, episodes, seed)
+        with console.status(f"{episodes} episodes of the policy and {episodes} of the {reference} reference on {site}"):
+            result = normalized_return(policy, transitions, site, episodes, seed, reference)
     except ValueError as exc:
         _fail(str(exc))
         return
-    share = f"{100 * result.normalized:.1f} %" if result.normalized is not None else "undefined"
-    console.print(f"normalized return {share}: policy {result.policy_mean:.4g} (mean of {episodes} episodes, "
-                  f"ends: {', '.join(result.end_reasons)}) vs demonstrators {result.demonstrator_mean:.4g} "
-                  f"(mean of {result.demonstrator_tracks} tracks)")
+    share = f"{result.normalized:.1f} %" if result.normalized is not None else "undefined (reference = demonstrators)"
+    console.print(f"normalized return {share}: policy {result.policy_mean:.4g} (mean of {episodes} episodes, ends: "
+                  f"{', '.join(result.end_reasons)}); {reference} reference {result.reference_mean:.4g} (same episodes, "
+                  f"ends: {', '.join(result.reference_end_reasons)}); demonstrators {result.demonstrator_mean:.4g} "
+                  f"(mean of {result.demonstrator_tracks} replayed recorded tracks)")
     out = policy.with_suffix(".normalized.json")
-    out.write_text(json.dumps({**result.__dict__, "site": site, "episodes": episodes, "seed": seed}, indent=2))
+    out.write_text(json.dumps({**result.__dict__, "site": site}, indent=2))
     console.print(f"written to {out}")
+
+
+from v2i2v.learn.online_cli import online as _online  # noqa: E402  (typer only; torch is imported when it runs)
+
+app.command("online")(_online)

@@ -38,6 +38,7 @@ class CQLBCConfig:
     layers: int = 2  # self-attention blocks [-]
     dropout: float = 0.1  # attention dropout [-]
     attention: bool = True  # False: the no-attention ablation (per-token MLP + mean pooling)
+    holdout_share: float = 0.1  # share of the recorded tracks held out of training to measure the actor's action error on [-]
     mixed_buffer: bool = False  # True: one pooled buffer (the paper's ablation); False: balanced manoeuvre sub-buffers
     # torch CPU threads while training [-]; 1 by default: on a loaded 2-core machine two threads
     # contend and ran a step ~6x slower (1.8 s vs 0.29 s with the cpu preset)
@@ -48,6 +49,8 @@ class CQLBCConfig:
         for name in ("alpha", "lambda_bc", "grad_clip"):
             if getattr(self, name) < 0:
                 raise ConfigError(f"cql_bc.{name} must be >= 0, got {getattr(self, name)}")
+        if not 0.0 <= self.holdout_share < 1.0:
+            raise ConfigError(f"cql_bc.holdout_share must be in [0, 1), got {self.holdout_share}")
         if not 0.0 <= self.gamma < 1.0:
             raise ConfigError(f"cql_bc.gamma must be in [0, 1), got {self.gamma}")
         if not 0.0 < self.tau <= 1.0:

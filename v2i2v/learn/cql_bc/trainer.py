@@ -27,6 +27,8 @@ from v2i2v.learn.data.transitions import Transitions
 
 CURVES = ("q1", "q2", "td1", "td2", "conservative1", "conservative2", "bc", "actor", "actor_value", "q_data")
 """Loss names logged per epoch (the fields of :class:`CQLBCLoss`)."""
+HELD_OUT = ("heldout_bc", "heldout_long_rmse", "heldout_lat_rmse")
+"""Logged per epoch on the held-out tracks: E||pi(x) - a||^2 and the RMS error of a_long and of a_lat [-]."""
 
 
 @dataclass
@@ -34,8 +36,9 @@ class TrainResult:
     """A finished training run."""
 
     algo: CQLBC
-    history: list[dict[str, float]]  # one row per epoch: epoch, steps, wall_s and the mean of each CURVES entry
+    history: list[dict[str, float]]  # one row per epoch: epoch, steps, wall_s, the mean of each CURVES entry, HELD_OUT
     buffer_sizes: dict[str, int]  # transitions per manoeuvre sub-buffer
+    heldout_tracks: tuple[int, ...] = ()  # track ids left out of training (their transitions measure HELD_OUT)
 
 
 class TensorData:
@@ -88,6 +91,9 @@ def train(data: Transitions, config: CQLBCConfig,
     check_data(data)
     torch.set_num_threads(config.threads)
     rng = np.random.default_rng(config.seed)
+    held = split_tracks(data, config.holdout_share, config.seed)
+    heldout = data.subset(np.flatnonzero(np.isin(data.track, held))) if len(held) else None
+    data = data.subset(np.flatnonzero(~np.isin(data.track, held))) if len(held) else data
     buffer = ManeuverBuffer(data, mixed=config.mixed_buffer)
     tensors = TensorData(data)
     algo = CQLBC(config, n_features=data.tokens.shape[2], max_entities=data.tokens.shape[1])
@@ -106,12 +112,41 @@ def train(data: Transitions, config: CQLBCConfig,
             if on_step is not None:
                 on_step(done, total)
         row = {"epoch": epoch + 1, "steps": done, "wall_s": time.perf_counter() - start,
-               **{k: v / steps for k, v in sums.items()}}
+               **{k: v / steps for k, v in sums.items()}, **action_error(algo, heldout)}
         history.append(row)
         if on_epoch is not None:
             on_epoch(row)
     algo.train(False)
-    return TrainResult(algo=algo, history=history, buffer_sizes=buffer.sizes())
+    return TrainResult(algo=algo, history=history, buffer_sizes=buffer.sizes(),
+                       heldout_tracks=tuple(int(t) for t in held))
+
+
+def split_tracks(data: Transitions, share: float, seed: int) -> np.ndarray:
+    """Track ids held out of training: ``share`` of the data's tracks (at least one when share > 0
+    and there are two or more), drawn with ``seed``."""
+    tracks = np.unique(data.track)
+    n = int(round(share * len(tracks)))
+    if share > 0 and len(tracks) > 1:
+        n = min(max(n, 1), len(tracks) - 1)
+    else:
+        n = 0
+    return np.sort(np.random.default_rng([seed, 11]).choice(tracks, size=n, replace=False)) if n else np.zeros(0, int)
+
+
+def action_error(algo: CQLBC, data: Transitions | None, chunk: int = 1024) -> dict[str, float]:
+    """The actor's deterministic action against the data's (HELD_OUT figures; empty without data)."""
+    if data is None or len(data) == 0:
+        return {}
+    was = algo.actor.training
+    algo.actor.eval()
+    with torch.inference_mode():
+        pi = np.concatenate([algo.actor(torch.from_numpy(np.ascontiguousarray(data.tokens[i:i + chunk])),
+                                        torch.from_numpy(np.ascontiguousarray(data.mask[i:i + chunk])))[:, 0].numpy()
+                             for i in range(0, len(data), chunk)])  # (N, 2), the ego's row
+    algo.actor.train(was)
+    err = pi - data.action
+    return {"heldout_bc": float((err ** 2).sum(1).mean()), "heldout_long_rmse": float(np.sqrt((err[:, 0] ** 2).mean())),
+            "heldout_lat_rmse": float(np.sqrt((err[:, 1] ** 2).mean()))}
 
 
 def save(result: TrainResult, data: Transitions, path: Path) -> Path:
@@ -121,7 +156,8 @@ def save(result: TrainResult, data: Transitions, path: Path) -> Path:
         path, algorithm="cql_bc", config=algo.config, net=algo.net, modules=algo.modules(),
         observation=codec.observation, accel_mapping=codec.accel_mapping,
         data_fingerprint=data.fingerprint, seed=algo.config.seed,
-        extra={"history": result.history, "buffer_sizes": result.buffer_sizes},
+        extra={"history": result.history, "buffer_sizes": result.buffer_sizes, "single_cav": True,
+               "heldout_tracks": list(result.heldout_tracks)},
     )
 
 
@@ -144,8 +180,10 @@ def write_curves(history: list[dict[str, float]], csv_path: Path, png_path: Path
     for key, label in (("q1", "Q1 loss"), ("q2", "Q2 loss"), ("td1", "Q1 TD"), ("td2", "Q2 TD")):
         axes[0].plot(x, frame[key], label=label, marker="." if len(frame) < 30 else None)
     axes[0].set_title("critic losses (eq. 13)")
-    for key, label in (("conservative1", "Q1 conservative"), ("conservative2", "Q2 conservative"), ("bc", "BC")):
-        axes[1].plot(x, frame[key], label=label)
+    for key, label in (("conservative1", "Q1 conservative"), ("conservative2", "Q2 conservative"), ("bc", "BC"),
+                       ("heldout_bc", "BC, held-out tracks")):
+        if key in frame:
+            axes[1].plot(x, frame[key], label=label)
     axes[1].set_title("conservative and BC terms")
     for key, label in (("actor_value", "min Q(x, pi(x))"), ("q_data", "min Q(x, a_data)"), ("actor", "actor loss")):
         axes[2].plot(x, frame[key], label=label)
