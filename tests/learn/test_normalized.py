@@ -11,7 +11,7 @@ from synthetic_data import synthetic
 
 from v2i2v.learn.cql_bc.config import CQLBCConfig
 from v2i2v.learn.cql_bc.trainer import save, train
-from v2i2v.learn.normalized import normalized_return, normalized_score, reference_driver
+from v2i2v.learn.normalized import demonstrator_returns, normalized_return, normalized_score, reference_driver
 
 
 def test_the_score_is_0_at_the_reference_100_at_the_demonstrators_even_with_negative_returns():
@@ -40,7 +40,8 @@ def test_the_policy_and_the_reference_drive_the_same_env_episode(tmp_path):
     ckpt = save(train(data, cfg), data, tmp_path / "tiny.pt")
     result = normalized_return(ckpt, data, "campus", episodes=1, seed=0, reference="zero")
     assert len(result.policy_returns) == len(result.reference_returns) == 1
-    assert result.demonstrator_mean == 10.0 and result.demonstrator_tracks == 3  # synthetic: 10 x reward 1
-    expected = 100.0 * (result.policy_mean - result.reference_mean) / (10.0 - result.reference_mean)
+    demo = demonstrator_returns(data)
+    assert result.demonstrator_mean == pytest.approx(demo.mean()) and result.demonstrator_tracks == len(demo)
+    expected = 100.0 * (result.policy_mean - result.reference_mean) / (demo.mean() - result.reference_mean)
     assert result.normalized == pytest.approx(expected)
     assert "not the env episodes" in result.demonstrator_source

@@ -34,13 +34,17 @@ SUMO's collisions still come to it as "collision" events. ``reset(options=...)``
   ``{"tokens": (E, F) float32, "mask": (E,) int8, "agent_index": int}``, where
   ``agent_index`` is the row of the agent's own token (E if its CAV left the view, on
   its final step after an arrival or collision). Every agent returned by a step has
-  a controlled-CAV token, leaving agents included.
-  :meth:`state` is the same token matrix, for a centralized critic.
+  a controlled-CAV token, leaving agents included (in their final observation); the
+  agents that go on observe what a controller sees at the next decision, built by the
+  run's codec (:attr:`codec`) from the step result's view, the shared routes and the
+  signal states, with only them as controlled CAVs: the ``policy`` controller builds
+  the same observation from its own inputs (``tests/env/test_observation_identity.py``).
+  :meth:`state` is the token matrix of the agents that go on, for a centralized critic.
 - Reward: the team reward of :mod:`v2i2v.env.reward`, the same for every agent that
   acted in the decision (0 for an agent that only appeared in it); its terms, by
   name, are in each agent's ``info["reward_terms"]``. It is computed from the
   simulation's ground truth (progress along the route, TTCs, SUMO's collisions),
-  while the observation holds what the RSU perceives (``cosim.view()``).
+  while the observation holds what the RSU perceives (the step result's ``view``).
 - The episode ends when every CAV of the episode is through (handed back or
   arrived), on a collision involving one of them (``end_on_collision``) or at
   ``max_episode_s`` after the first decision (truncation; ``max_approach_s`` bounds the
@@ -58,21 +62,18 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from v2i2v.channel.v2i import ChannelConfig
 from v2i2v.controllers.base import Command
-from v2i2v.env.actions import ExternalController, accel_of, is_lefthand, lane_change_of, lateral_intent, lateral_of
+from v2i2v.env.actions import ExternalController
 from v2i2v.config import ConfigError
 from v2i2v.env.config import EnvConfig
 from v2i2v.env.episodes import (
     ArrivalPlanner, EpisodeOptions, Placement, movement_routes, parse_options, rows_by_lane,
 )
-from v2i2v.env.observation import N_FEATURES, Observation, distance_to_destination, observe
-from v2i2v.env.paths import SiteGeometry
+from v2i2v.env.observation import N_FEATURES, Observation, distance_to_destination
 from v2i2v.env.reward import TERMS, pair_ttcs, reward_terms
 from v2i2v.env.warmstart import PoolSpec, WarmStartPool, warm_up
-from v2i2v.sim.cosim import CoSimulation, RunConfig
+from v2i2v.sim.cosim import CoSimulation, StepResult
 from v2i2v.sites.site import Site, load_site
-from v2i2v.twin.local import PerceptionConfig
 
 TIME_EPS_S = 1e-6
 
@@ -82,21 +83,18 @@ class V2IParallelEnv(ParallelEnv):
 
     metadata = {"name": "v2i2v_parallel_v0", "render_modes": []}
 
-    def __init__(self, site: str | Path | Site, config: EnvConfig | None = None) -> None:
+    def __init__(self, site: str | Path | Site, config: EnvConfig | None = None,
+                 controller: ExternalController | None = None) -> None:
+        """``controller``: the controller the env's commands go through (default a plain
+        :class:`ExternalController`; a subclass can record what a controller sees)."""
         self.config = cfg = config if config is not None else EnvConfig()
         site = site if isinstance(site, Site) else load_site(site)
-        run = RunConfig(
-            site=str(site.folder), step_length_s=cfg.step_length_s, decision_interval_s=cfg.decision_interval_s,
-            radius_m=cfg.radius_m, downlink=ChannelConfig(delay_s=cfg.delay_s, hold_s=cfg.downlink_hold_s),
-            perception=PerceptionConfig(enabled=cfg.perception), sumo_options=list(cfg.sumo_options),
-            track_passages=False,  # the env computes its own reward; collisions still come as events
-        )
-        self.controller = ExternalController()
-        self.cosim = CoSimulation(run, site=site, controller=self.controller)
+        self.controller = controller if controller is not None else ExternalController()
+        self.cosim = CoSimulation(cfg.run_config(str(site.folder)), site=site, controller=self.controller)
         self.site = self.cosim.site  # with the radius override
-        self.geometry = SiteGeometry(self.site)
-        self.lefthand = is_lefthand(self.site.net_file)
-        self.tls_ids = [t.getID() for t in self.site.net.getTrafficLights()]
+        self.codec = self.cosim.codec  # the run's observation/action codec, the one every controller gets
+        self.geometry = self.codec.geometry
+        self.last: StepResult | None = None  # what the co-simulation's last step did
         self.decide_every = round(cfg.decision_interval_s / cfg.step_length_s)
         E = cfg.observation.max_entities
         self._observation_space = spaces.Dict({
@@ -169,7 +167,7 @@ class V2IParallelEnv(ParallelEnv):
         self.warm_state = k if state is not None else None
         spread = cfg.arrival_spread_s if opts.arrival_spread_s is None else opts.arrival_spread_s
         placements = self.arrivals.place(self.arrivals.movements(routes, int(n_cavs), rng, spread), spread, rng)
-        self.removed_for_placement = self.arrivals.clear(sim, self.cosim.users, placements)
+        self.removed_for_placement = self.arrivals.clear(sim, sim.road_users(), placements)
         self.placements: dict[str, Placement] = {
             demand.add_cav(p.route, int(p.lane.rpartition("_")[2]), p.lane_pos_m, p.speed_mps): p
             for p in placements}
@@ -178,7 +176,9 @@ class V2IParallelEnv(ParallelEnv):
         self._cruise_mps = {v: p.speed_mps for v, p in self.placements.items()}  # last speed set [m/s]
         # SUMO inserts the CAVs in the next step, where the plan's clock starts
         self.planned_arrival_s = {v: sim.time_s + cfg.step_length_s + p.arrival_s for v, p in self.placements.items()}
-        self.cosim.users = sim.road_users()
+        self.last = self.cosim.refresh()  # the placed CAVs in the snapshot
+        self.gone: set[str] = set()  # vehicles that left the network in the episode
+        self.collided_ids: set[str] = set()  # road users SUMO reported in a collision in the episode
         self.episode_cavs = sorted(self.placements)
         self.possible_agents = list(self.episode_cavs)
         self.agents = []
@@ -192,7 +192,6 @@ class V2IParallelEnv(ParallelEnv):
         self.t_first_decision = None
         self.takeover_s: dict[str, float] = {}
         self.arrival_at_takeover_s: dict[str, float] = {}
-        self._events_seen = len(self.cosim.events)
         self.last_terms = dict.fromkeys(TERMS, 0.0)
         entering = self._run_until_agents()
         self.t_first_decision = sim.time_s  # the episode clock starts here
@@ -205,9 +204,9 @@ class V2IParallelEnv(ParallelEnv):
     @property
     def clock_s(self) -> float:
         """Time since the episode's first decision [s] (0 before it)."""
-        if self.t_first_decision is None or self.cosim.sim is None:
+        if self.t_first_decision is None or self.last is None:
             return 0.0
-        return self.cosim.sim.time_s - self.t_first_decision
+        return self.last.time_s - self.t_first_decision
 
     def _pool(self, opts: EpisodeOptions) -> WarmStartPool:
         cfg = self.config
@@ -230,9 +229,9 @@ class V2IParallelEnv(ParallelEnv):
         acting = list(self.agents)
         if self.over or not acting:
             return {}, {}, {}, {}, {}
-        view = self.cosim.view()  # what the agents observed: the commands carry its time
+        view = self.last.view  # what the agents observed: the commands carry its time
         lanes = dict(zip(view.ids, view.lane)) if view.lane else {}
-        state_s = self.cosim.view_state_s()
+        state_s = self.last.view_state_s
         commands, deltas = {}, []
         for vid in acting:
             if vid not in actions or actions[vid] is None:
@@ -249,12 +248,11 @@ class V2IParallelEnv(ParallelEnv):
         collisions = self._advance()
         self.controller.set({})
 
-        alive = self.cosim.demand.alive
         zone = self._zone_cavs()
         ended: dict[str, str] = {}
         for vid in acting:
-            if vid not in alive:
-                ended[vid] = "collision" if vid in self.cosim.collided else "arrived"
+            if vid in self.gone:
+                ended[vid] = "collision" if vid in self.collided_ids else "arrived"
             elif vid not in zone:
                 ended[vid] = "left"
         self.through.update(ended)
@@ -266,7 +264,12 @@ class V2IParallelEnv(ParallelEnv):
         entering = [] if self.over else sorted(self._entering(set(stay)))
         self._taken_over(entering)
         returned = sorted(set(acting) | set(entering))
-        obs = self._observe(returned)
+        obs = self._observe(returned)  # each leaving agent's final observation holds its own token
+        staying = sorted(set(stay) | set(entering))
+        if ended and staying and not self.over:
+            # the others observe what a controller sees at the next decision: the leavers are no longer
+            # controlled CAVs there (tests/env/test_observation_identity.py)
+            obs.update(self._observe(staying))
 
         # the reward reads the simulation's ground truth; the observation what the RSU perceives
         to_go = self._to_go(returned)
@@ -281,7 +284,7 @@ class V2IParallelEnv(ParallelEnv):
         success = self.over and not self.truncated and not self.collided and self.through >= set(self.episode_cavs)
         self.last_terms = reward_terms(
             rcfg, success=success, advanced_m=advanced,
-            pair_ttc=pair_ttcs(self.cosim.users, acting, rcfg.safety_radius_m, rcfg.eps, rcfg.relative_speed),
+            pair_ttc=pair_ttcs(self.last.users, acting, rcfg.safety_radius_m, rcfg.eps, rcfg.relative_speed),
             collisions=len(pairs), action_deltas=np.array(deltas).reshape(-1, 2),
         )
         team = float(sum(self.last_terms.values()))
@@ -310,20 +313,14 @@ class V2IParallelEnv(ParallelEnv):
 
     def command(self, action: np.ndarray, lane: str, state_s: float | None = None) -> Command:
         """The command of normalised ``action`` [a_long, a_lat] for a CAV on ``lane``, computed from
-        the state of time ``state_s`` [s] (see :mod:`v2i2v.env.actions`)."""
-        cav = self.site.config.cav
-        accel = accel_of(float(action[0]), cav.accel_mps2, cav.emergency_decel_mps2, self.config.accel_mapping)
-        a_lat = float(action[1])
-        return Command(accel, lane_change_of(lateral_intent(a_lat), lane, self.site.net, self.lefthand),
-                       lateral=lateral_of(a_lat, self.lefthand), state_s=state_s)
+        the state of time ``state_s`` [s] (the codec's mapping, :mod:`v2i2v.codec.actions`)."""
+        return self.codec.command(action, lane, state_s)
 
     # -- internals ---------------------------------------------------------------------------
 
     def _zone_cavs(self) -> set[str]:
         """CAVs the zone will control from the next step (it updates from the current snapshot)."""
-        users = self.cosim.users
-        inside = self.cosim.zone.inside(users.xy) & users.is_cav if len(users) else np.zeros(0, dtype=bool)
-        return {users.ids[i] for i in np.flatnonzero(inside)}
+        return set(self.last.in_zone)
 
     def _entering(self, stay: set[str]) -> set[str]:
         return (self._zone_cavs() & set(self.episode_cavs)) - self.through - stay
@@ -334,13 +331,13 @@ class V2IParallelEnv(ParallelEnv):
         cruising = self.cosim.cruising
         if not cruising:
             return
-        users = self.cosim.users
+        users = self.last.users
         rows, by_lane = users.index(), rows_by_lane(users)
         for vid in sorted(cruising):
             if vid not in rows or vid not in self.placements:
                 continue
             p, i = self.placements[vid], rows[vid]
-            if vid not in self.cosim.zone.controlled and not self.arrivals.may_cruise(
+            if vid not in self.last.controlled and not self.arrivals.may_cruise(
                     p, users.lane[i], float(users.lane_pos[i]), float(users.speed[i])):
                 cruising.discard(vid)  # short of a junction outside the zone: the onboard planner drives on
                 continue
@@ -353,7 +350,7 @@ class V2IParallelEnv(ParallelEnv):
         """Record when each of ``vids`` became an agent and when, holding its speed (the plan's
         speed model), it would reach its conflict area: the realised arrivals the placement
         aimed at (:attr:`arrival_at_takeover_s`)."""
-        users = self.cosim.users
+        users = self.last.users
         rows = users.index()
         for vid in vids:
             i = rows.get(vid)
@@ -367,20 +364,21 @@ class V2IParallelEnv(ParallelEnv):
 
     def _advance(self) -> set[frozenset[str]]:
         """Run one decision interval; the collisions (pairs of road user ids) in it."""
+        pairs: set[frozenset[str]] = set()
         for _ in range(self.decide_every):
             self._cruise()
-            self.cosim.step()
-        events = self.cosim.events
-        new = events[self._events_seen:]
-        self._events_seen = len(events)
-        return {frozenset((e["vehicle_id"], e["other_id"])) for e in new if e["kind"] == "collision"}
+            self.last = result = self.cosim.step()
+            self.gone.update(result.left)
+            for c in result.collisions:
+                pairs.add(frozenset((c.collider, c.victim)))
+                self.collided_ids.update((c.collider, c.victim))
+        return pairs
 
     def _update_over(self) -> None:
         """End the episode: every CAV through, a collision (``end_on_collision``) or the time limit
         (``max_episode_s`` from the first decision; ``max_approach_s`` from the placement before it)."""
         cfg = self.config
-        alive = self.cosim.demand.alive  # the co-simulation's bookkeeping: a vehicle gone is popped
-        self.through.update(v for v in self.episode_cavs if v not in alive)
+        self.through.update(v for v in self.episode_cavs if v in self.gone)
         if self.t_first_decision is None:
             deadline = self.t_placed + cfg.max_approach_s
         else:
@@ -389,7 +387,7 @@ class V2IParallelEnv(ParallelEnv):
             self.over, self.end_reason = True, "collision"
         elif self.through >= set(self.episode_cavs):
             self.over, self.end_reason = True, "all_through"
-        elif self.cosim.sim.time_s >= deadline - TIME_EPS_S:
+        elif self.last.time_s >= deadline - TIME_EPS_S:
             self.over = self.truncated = True
             self.end_reason = "time_limit"
 
@@ -405,11 +403,9 @@ class V2IParallelEnv(ParallelEnv):
         return entering
 
     def _observe(self, agents: list[str]) -> dict[str, dict[str, Any]]:
-        view = self.cosim.view()
-        demand = self.cosim.demand
-        routes = {v: demand.route_of[v] for v in agents if v in demand.route_of}
-        signals = self.cosim.sim.signal_states() if self.tls_ids else {}
-        o = observe(view, agents, routes, self.geometry, self.config.observation, signals)
+        # what a controller gets at the next decision: the view, the shared routes, the signal states
+        routes = {v: self.placements[v].route for v in agents if v in self.placements}
+        o = self.codec.observe(self.last.view, agents, routes, self.last.signals)
         self.last_observation = o
         mask = o.mask.astype(np.int8)
         E = self.config.observation.max_entities
@@ -424,7 +420,8 @@ class V2IParallelEnv(ParallelEnv):
         """Each agent's distance to its destination [m], from the ground truth (as
         :func:`~v2i2v.env.observation.distance_to_destination`, which it calls only for a CAV
         off its path's lanes: on them the lane position gives it without the lateral offset)."""
-        users, routes = self.cosim.users, self.cosim.demand.route_of
+        users = self.last.users
+        routes = {v: p.route for v, p in self.placements.items()}
         rows = users.index()
         out = {}
         for vid in agents:
