@@ -66,7 +66,7 @@ def crossing_runs():
                                        sees(buildings, rsu_xy, users, j, twin.rsu_cfg.range_m)))
                 cosim.step()
                 if cav1 and ped and in_view_at is None:
-                    view = twin.onboard_view(cav1, with_rsu=cosim.onboard_rsu_fused)
+                    view = twin.onboard_view(cav1, with_rsu=cosim.onboard.rsu_fused)
                     if ped in view.ids:
                         in_view_at = cosim.users.time_s
         finally:

@@ -63,7 +63,7 @@ def test_a_controller_option_reaches_the_onboard_planner():
     cosim = CoSimulation(cfg)
     cosim.start()
     try:
-        assert cosim.onboard is not None and cosim.onboard.params.min_gap_m == 3.0
+        assert cosim.onboard.planner is not None and cosim.onboard.planner.params.min_gap_m == 3.0
         assert cosim.resolved()["controller"]["config"]["min_gap_m"] == 3.0
     finally:
         cosim.close()

@@ -51,19 +51,9 @@ Definitions (paths in :mod:`v2i2v.metrics.paths`, the projection along them in
   value over the steps in scope that have one, ``drac_max`` the max.
 - PET: :mod:`v2i2v.metrics.pet`; a passage's ``min_pet_s`` is the smallest
   PET in which its CAV is first or second, credited when the second enters.
-- Pedestrian stopping distance: the first time in the passage that the CAV
-  comes to a stop (speed below ``stop_speed_mps``) with a pedestrian ahead of
-  it (centre between 0 and ``ped_stop_search_m`` in front of the front bumper,
-  within ``ped_stop_lateral_m`` of its centre line), the distance from the
-  front bumper (the footprint's front edge) to the nearest such pedestrian.
-- Pedestrian yielding: over the steps at which a crosswalk on the CAV's path
-  lies 0 to ``ped_stop_search_m`` ahead of its front bumper (along the path)
-  with a pedestrian on it, or on a walking area within ``ped_yield_approach_m``
-  of it (about to enter), the CAV's lowest speed (``ped_yield_speed_mps``,
-  first step of the lowest) and the distance along its path from the front
-  bumper to that crosswalk's edge then (``ped_yield_distance_m``). It
-  measures a CAV that yields by slowing as well as one that stops; it needs
-  the paths (NaN without them).
+- Pedestrian stopping distance and yielding: :mod:`v2i2v.metrics.pedestrians`
+  (the first stop with a pedestrian ahead; the lowest speed with a pedestrian on
+  or entering a crosswalk ahead).
 """
 
 from __future__ import annotations
@@ -75,8 +65,9 @@ from typing import Sequence
 import numpy as np
 import shapely
 
-from v2i2v.metrics.geometry import drac, pair_closing_speed, pair_gap, pairwise_gap
+from v2i2v.metrics.geometry import drac, pair_closing_speed, pair_gap
 from v2i2v.metrics.paths import Path, RoutePaths, straight_path
+from v2i2v.metrics.pedestrians import occupied_crosswalk_ahead, pedestrian_ahead_distance
 from v2i2v.metrics.pet import PetTracker
 from v2i2v.metrics.projection import CONFLICT_TYPES, Projection, braking_contact, encounter_type, path_ttc, project
 from v2i2v.sim.simulation import Collision
@@ -396,7 +387,8 @@ class PassageTracker:
                 p.zone_time_s += dt
             if stopped[k]:
                 if not p.stopped and math.isnan(p.ped_stop_distance_m) and len(peds):
-                    p.ped_stop_distance_m = self._ped_ahead_distance(users, row, peds)
+                    p.ped_stop_distance_m = pedestrian_ahead_distance(users, row, peds, cfg.ped_stop_search_m,
+                                                                      cfg.ped_stop_lateral_m)
                 p.stop_time_s += dt
             p.stopped = bool(stopped[k])
             if len(peds) and self.paths is not None and ego_paths[row].crosswalks:
@@ -461,43 +453,16 @@ class PassageTracker:
         events.append(MetricEvent(t, "conflict", logged.vid, foe, logged.xy[0], logged.xy[1], ttc, gap_m,
                                   closing, ctype, owner is not None))
 
-    def _ped_ahead_distance(self, users: RoadUsers, row: int, peds: np.ndarray) -> float:
-        """Front bumper of ``row`` to the nearest pedestrian ahead of it [m]; NaN if none is."""
-        cfg = self.config
-        h = np.array([math.cos(users.heading[row]), math.sin(users.heading[row])])
-        left = np.array([-h[1], h[0]])
-        front = users.xy[row] + h * users.length[row] / 2
-        rel = users.xy[peds] - front  # (p, 2)
-        along, lateral = rel @ h, rel @ left
-        ahead = peds[(along >= 0) & (along <= cfg.ped_stop_search_m) & (np.abs(lateral) <= cfg.ped_stop_lateral_m)]
-        if not ahead.size:
-            return math.nan
-        # the front edge as a zero-length box: its distance to a footprint is the bumper's distance
-        bumper = footprints(front[None], users.heading[row:row + 1], np.zeros(1), users.width[row:row + 1])
-        ped_fp = footprints(users.xy[ahead], users.heading[ahead], users.length[ahead], users.width[ahead])
-        return float(pairwise_gap(bumper, ped_fp).min())
-
     def _ped_yield(self, p: _Passage, users: RoadUsers, row: int, path: Path, s_front: float,
                    peds: np.ndarray) -> None:
         """Lowest speed (and the distance to the crosswalk then) with a pedestrian on or entering a crosswalk ahead."""
-        cfg = self.config
         speed = float(users.speed[row])
         if not speed < p.yield_speed and not math.isnan(p.yield_speed):
             return  # not lower than the lowest so far: nothing to look up
-        lanes = [users.lane[j] if users.lane else "" for j in peds.tolist()]
-        polys = {c.lane_id: c.polygon for c in self.paths.crosswalks}
-        for lane_id, s_entry in path.crosswalks:
-            ahead = s_entry - s_front
-            if ahead < 0 or ahead > cfg.ped_stop_search_m:
-                continue
-            on = [j for j, lane in zip(peds.tolist(), lanes) if lane == lane_id]
-            near = [j for j, lane in zip(peds.tolist(), lanes) if lane.startswith(":") and "_w" in lane]
-            if not on and near:
-                d = shapely.distance(polys[lane_id], shapely.points(users.xy[near]))
-                on = [j for j, dj in zip(near, d.tolist()) if dj <= cfg.ped_yield_approach_m]
-            if on:
-                p.yield_speed, p.yield_distance = speed, float(ahead)
-                return
+        ahead = occupied_crosswalk_ahead(users, path, s_front, peds, self.paths.crosswalks,
+                                         self.config.ped_stop_search_m, self.config.ped_yield_approach_m)
+        if ahead is not None:
+            p.yield_speed, p.yield_distance = speed, ahead
 
     def _collision(self, c: Collision, users: RoadUsers, index: dict[str, int], t: float,
                    events: list[MetricEvent]) -> None:

@@ -16,32 +16,34 @@ import signal
 import tempfile
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
 from sumolib.geomhelper import positionAtShapeOffset
 
-from v2i2v.channel.v2i import ChannelConfig, V2IChannel, default_hold_s
-from v2i2v.config import ConfigError, to_dict
-from v2i2v.codec import Codec, CodecConfig
-from v2i2v.controllers import CONTROLLERS, controller_class, controller_config, controller_config_dict, make_controller
-from v2i2v.controllers.autoware import (
-    ONBOARD_LANE_CHANGE_MODE, ONBOARD_LATERAL_LIMITS, ONBOARD_SPEED_MODE, OnboardPlanner,
-)
+from v2i2v.channel.v2i import V2IChannel
+from v2i2v.config import to_dict
+from v2i2v.codec import Codec
+from v2i2v.controllers import controller_config_dict, make_controller
 from v2i2v.controllers.base import Command, ControlContext, Controller
-from v2i2v.metrics.passage import MetricEvent, MetricsConfig, PassageTracker
+from v2i2v.metrics.passage import MetricEvent, PassageTracker
 from v2i2v.metrics.paths import RoutePaths
 from v2i2v.metrics.summary import summarize
 from v2i2v.sim.actuation import Actuation
 from v2i2v.sim.demand import CAV_TYPE, Demand, write_vtypes
+from v2i2v.sim.onboard import OnboardStack
+from v2i2v.sim.run_config import RunConfig
 from v2i2v.sim.simulation import Collision, Simulation, SimulationConfig, steps_of, sumo_version
 from v2i2v.sites.conflicts import conflict_areas
 from v2i2v.sites.site import Site, load_site
 from v2i2v.twin.handover import HandoverEvent, ServiceZone
-from v2i2v.twin.local import LocalTwin, PerceptionConfig
+from v2i2v.twin.local import LocalTwin
 from v2i2v.world import RoadUsers
+
+__all__ = ["EVENT_COLUMNS", "PASSAGE_COLUMNS", "STRING_COLUMNS", "CoSimulation", "RunConfig", "RunResult",
+           "StepResult"]  # RunConfig lives in v2i2v.sim.run_config; imported from here as before
 
 PASSAGE_COLUMNS = [
     "passage", "vehicle_id", "site", "controller", "seed", "route", "maneuver", "depart_s", "arrive_s",
@@ -58,125 +60,8 @@ STRING_COLUMNS = {"vehicle_id", "other_id", "kind", "detail", "site", "controlle
                   "ended_by", "scenario", "conflict_type"}
 
 
-CRUISE_SPEED_MODE = 0b00110
-"""SUMO speed mode of a CAV on its approach (:meth:`CoSimulation.cruise`): its acceleration and
-deceleration limits only; the speed it is given already follows its leader, and SUMO's safe
-speed would also brake it for a stop sign or a red light inside the zone, which is the RSU's."""
-
-
 class RunInterrupted(Exception):
     """Raised inside the loop by a stop request (Ctrl-C) so the run can close cleanly."""
-
-
-@dataclass(frozen=True)
-class RunConfig:
-    """Everything one ``v2i2v simulate`` run needs; the resolved copy goes to config.yaml."""
-
-    site: str  # bundled site name or path to a site folder
-    controller: str = "rsu-fcfs"  # who drives the CAVs in the zone
-    # settings of the controller's typed config (v2i2v.controllers.make_controller), as plain data:
-    # ``--controller-option key=value``; dotted keys are nested, e.g. {"planner": {"min_gap_m": 3.0}}
-    controller_options: dict[str, Any] = field(default_factory=dict)
-    codec: CodecConfig = field(default_factory=CodecConfig)  # observation tokens and action mapping (v2i2v.codec)
-    passages: int = 200  # CAV passages to complete
-    seed: int = 0  # seed of SUMO and of every random stream of the run
-    scenario: str | None = None  # scripted scenario of the site (campus: crossing, merging)
-    scenario_pedestrian: bool = True  # include the scenario's scripted pedestrian
-    step_length_s: float = 0.05  # simulation step [s]
-    decision_interval_s: float = 0.1  # how often the controller decides [s]
-    warmup_s: float = 0.0  # CAVs departing before this time are not logged [s]
-    radius_m: float | None = None  # override of the site's service radius [m]
-    # RSU -> CAV commands (and broadcast detections); its delay_s is the paper's combined delay: the
-    # age of the state a command was computed from when it takes effect, with no uplink delay or
-    # perception latency (those add to it)
-    downlink: ChannelConfig = field(default_factory=ChannelConfig)
-    uplink: ChannelConfig = field(default_factory=lambda: ChannelConfig(delay_s=0.0))  # CAV -> RSU reports
-    perception: PerceptionConfig = field(default_factory=PerceptionConfig)
-    perception_picture: str | None = None  # PNG path: one moment of what the RSU and a CAV see
-    metrics: MetricsConfig = field(default_factory=MetricsConfig)
-    sumo_options: list[str] = field(default_factory=list)  # extra SUMO options, passed through
-    gui: bool = False  # run sumo-gui
-    max_sim_time_s: float | None = None  # stop after this much simulated time [s] (default 300 s per passage)
-    fallback_decel_mps2: float | None = None  # braking of a CAV with a stale command (default: its comfortable decel) [m/s^2]
-    gridlock_s: float = 300.0  # stop the run when no passage has finished for this long while CAVs are in the net [s]
-    # measure every CAV passage (PassageTracker: TTC, PET, DRAC, ...); False logs only the collisions
-    # of CAVs, as "collision" events (the learning env, which computes its own reward)
-    track_passages: bool = True
-
-    def validate(self) -> None:
-        """Raise ValueError naming the first bad setting."""
-        for f in dataclasses.fields(self):  # NaN slips through every comparison below
-            value = getattr(self, f.name)
-            if isinstance(value, float) and not math.isfinite(value):
-                raise ValueError(f"{f.name} must be a finite number, got {value}")
-        if self.gridlock_s <= 0:
-            raise ValueError(f"gridlock_s must be positive, got {self.gridlock_s:g} s")
-        if self.passages < 1:
-            raise ValueError(f"passages must be at least 1, got {self.passages}")
-        if self.radius_m is not None and self.radius_m <= 0:
-            raise ValueError(f"radius must be positive, got {self.radius_m:g} m")
-        if self.step_length_s <= 0:
-            raise ValueError(f"step length must be positive, got {self.step_length_s:g} s")
-        if self.downlink.delay_s < 0:
-            raise ValueError(f"delay must be >= 0, got {self.downlink.delay_s:g} s")
-        steps_of(self.downlink.delay_s, self.step_length_s, "V2I delay")
-        steps_of(self.uplink.delay_s, self.step_length_s, "uplink delay")
-        steps_of(self.perception.rsu.latency_s, self.step_length_s, "perception latency")
-        if steps_of(self.perception.interval_s, self.step_length_s, "perception interval") < 1:
-            raise ValueError("perception interval must be at least one step")
-        if steps_of(self.decision_interval_s, self.step_length_s, "decision interval") < 1:
-            raise ValueError("decision interval must be at least one step")
-        if self.controller not in CONTROLLERS:
-            raise ValueError(f"unknown controller {self.controller!r} (controllers: {', '.join(CONTROLLERS)})")
-        controller_config(self.controller, self.controller_options)  # a ConfigError names a bad option
-        # the seed's range and the extra SUMO options, checked before anything starts
-        SimulationConfig(step_length_s=self.step_length_s, seed=self.seed, extra_options=list(self.sumo_options))
-
-    @staticmethod
-    def from_file(path: Path | str) -> "RunConfig":
-        """The run config in YAML file ``path``: a run's own ``config.yaml`` (its ``run`` section)
-        or a mapping of RunConfig fields; a ConfigError names the file and the key."""
-        from v2i2v.config import from_dict, load_yaml
-
-        data = load_yaml(Path(path))
-        if isinstance(data.get("run"), dict):
-            data = data["run"]  # a config.yaml written by a run (RunConfig has no "run" field)
-        config = from_dict(RunConfig, data, source=str(path))
-        try:
-            config.validate()
-        except ValueError as exc:
-            raise ConfigError(f"{path}: {exc}") from None
-        return config
-
-    @property
-    def sensing_delay_s(self) -> float:
-        """From sensing to the RSU's decision: the uplink delay plus the perception latency [s] (0 without perception)."""
-        return self.uplink.delay_s + self.perception.rsu.latency_s if self.perception.enabled else 0.0
-
-    @property
-    def command_age_s(self) -> float:
-        """Configured age of a command's state when it takes effect (jitter and loss aside) [s]."""
-        return self.downlink.delay_s + self.sensing_delay_s
-
-    @property
-    def command_hold_s(self) -> float:
-        """Stale-command hold: the downlink's, or by default one that scales with the delay [s]."""
-        if self.downlink.hold_s is not None:
-            return self.downlink.hold_s
-        return default_hold_s(self.command_age_s, self.decision_interval_s, self.step_length_s)
-
-    def warnings(self) -> list[str]:
-        """One line per setting that works against itself (a hold the delay runs out)."""
-        age, hold, every = self.command_age_s, self.command_hold_s, self.decision_interval_s
-        if self.controller in CONTROLLERS and not controller_class(self.controller).takes_over:
-            return []  # the RSU sends no commands
-        if age >= hold - 1e-9:
-            return [f"command age {age:g} s (delay + uplink + perception latency) reaches the {hold:g} s hold: "
-                    "every command is stale on arrival and every CAV falls back (brakes); raise --hold or leave it unset"]
-        if age + every > hold + 1e-9:
-            return [f"command age {age:g} s plus the {every:g} s decision interval exceeds the {hold:g} s hold: "
-                    "CAVs fall back (brake) between commands; raise --hold or leave it unset"]
-        return []
 
 
 @dataclass(frozen=True)
@@ -310,7 +195,9 @@ class CoSimulation:
             self.sim.load_state(state_file)
             self.demand.adopt()
         # -- end warm start
-        self._start_onboard()
+        # the planner drives every CAV the RSU does not
+        self.onboard = OnboardStack(self.sim, site, self.controller, dt, cfg.command_hold_s, self.twin,
+                                    signal_state=self.ctx.signal_state)
         self.users = self.sim.road_users()
 
     def close(self) -> None:
@@ -381,8 +268,9 @@ class CoSimulation:
                     self.downlink.send(now, "rsu", vid, stamped)
             self.actuation.receive(self.downlink.deliver(now))
             self._actuate(users, now)
-        if self.onboard is not None:
-            self._drive_onboard(users, now)
+        if self.onboard.planner is not None:  # the CAVs the RSU does not drive (v2i2v.sim.onboard)
+            self.onboard.drive(users, now, tick=self.steps % self.decide_every == 0, controlled=self.zone.controlled,
+                               delivered=self.latest, routes=self.demand.route_of)
         sim.step()
         self.steps += 1
         collisions = sim.collisions()
@@ -483,108 +371,17 @@ class CoSimulation:
             self.writer.add_passage(row)
         return row
 
-    # -- the CAVs' onboard stack ---------------------------------------------------------------
-
-    def _start_onboard(self) -> None:
-        """The onboard planner drives every CAV the RSU does not: all of them under ``autoware`` and
-        ``coop-perception``, those outside the zone under an RSU controller; under ``rule`` SUMO does."""
-        ctrl = self.controller
-        self.onboard: OnboardPlanner | None = None
-        if ctrl.takes_over or ctrl.onboard_everywhere:
-            self.onboard = OnboardPlanner(self.site, self.config.step_length_s, ctrl.planner_params,
-                                          signal_state=self.ctx.signal_state)
-        self.onboard_rsu_fused = ctrl.with_rsu_detections
-        self.onboard_cmd: dict[str, Command] = {}  # CAV -> its planner's latest command
-        self.onboard_driven: set[str] = set()  # CAVs the planner drives (speed mode 32, lane-change mode 0)
-        self.onboard_lc: dict[str, tuple[str, int]] = {}  # CAV -> (edge, target lane index) of its lane change
-        self._rsu_driven: set[str] = set()  # CAVs the RSU actuated in the last step
-        self.cruising: set[str] = set()  # CAVs on their approach, driven by :meth:`cruise`
-
-    # -- approach of a learning episode's CAVs (v2i2v.env.episodes) --
+    # -- approach of a learning episode's CAVs (the onboard stack's, v2i2v.sim.onboard) --------
 
     def cruise(self, vid: str, speed_mps: float) -> None:
-        """Drive CAV ``vid`` on its approach at ``speed_mps``, which the caller sets each step (the
-        env's car following, :meth:`v2i2v.env.episodes.ArrivalPlanner.cruise_speed`), under speed mode
-        :data:`CRUISE_SPEED_MODE` with lane changes off, until the RSU actuates it (then it leaves
-        :attr:`cruising`); the onboard planner does not drive it till then: its junction gap
-        acceptance is for the junction, not for the approach outside the zone."""
-        if vid not in self.cruising:
-            self.sim.set_driving_modes(vid, CRUISE_SPEED_MODE, 0)
-            self.cruising.add(vid)
-        self.sim.set_speed(vid, speed_mps)
+        """Drive CAV ``vid`` on its approach at ``speed_mps`` until the RSU actuates it
+        (a learning episode's CAVs, :meth:`OnboardStack.cruise`)."""
+        self.onboard.cruise(vid, speed_mps)
 
-    # -- end approach --
-
-    def _drive_onboard(self, users: RoadUsers, now: float) -> None:
-        """Plan (on a decision tick, or for a CAV it just got) and apply each onboard-driven CAV's command.
-
-        The planner acts on the CAV's own detections (plus the RSU's broadcast under
-        ``coop-perception``), with no V2I delay. A CAV the RSU has just handed back keeps
-        SUMO's driver for that one step (the hand-back restored it) and is taken over at
-        the next; one the RSU has just taken over stays with the planner until the RSU's
-        first command arrives.
-        """
-        sim, dt, hold = self.sim, self.config.step_length_s, self.config.command_hold_s
-        rsu: set[str] = set()
-        if self.controller.takes_over:  # the RSU actuates a CAV once its first command is in, or it falls back
-            rsu = {v for v, since in self.zone.controlled.items() if v in self.latest or now - since > hold + 1e-9}
-        handed_back = self._rsu_driven - rsu
-        self._rsu_driven = rsu
-        self.cruising -= rsu  # a cruising CAV's approach ends with the RSU's first command (or fallback)
-        cavs = [users.ids[i] for i in np.flatnonzero(users.is_cav)]
-        driven = [v for v in cavs if v not in rsu and v not in handed_back and v not in self.cruising]
-        for vid in self.onboard_driven - set(driven):
-            self.onboard_driven.discard(vid)
-            self.onboard_cmd.pop(vid, None)
-            self.onboard_lc.pop(vid, None)
-            self.onboard.forget(vid)
-        tick = self.steps % self.decide_every == 0
-        rows = users.index()
-        for vid in driven:
-            if vid not in self.onboard_driven:
-                sim.set_driving_modes(vid, ONBOARD_SPEED_MODE, ONBOARD_LANE_CHANGE_MODE)
-                for key, value in ONBOARD_LATERAL_LIMITS.items():
-                    sim.set_parameter(vid, key, value)
-                self.onboard_driven.add(vid)
-            if tick or vid not in self.onboard_cmd:
-                if self.twin is not None:
-                    view = self.twin.onboard_view(vid, with_rsu=self.onboard_rsu_fused)
-                else:
-                    view = users
-                self.onboard_cmd[vid] = self.onboard.plan(vid, users, view, self.demand.route_of[vid])
-            cmd = self.onboard_cmd[vid]
-            sim.set_acceleration(vid, cmd.accel_mps2, dt)
-            lane = users.lane[rows[vid]] if users.lane else ""
-            edge, _, index = lane.rpartition("_")
-            if edge and not lane.startswith(":"):
-                if cmd.lane_change and vid not in self.onboard_lc:
-                    self.onboard_lc[vid] = (edge, int(index) + int(cmd.lane_change))
-                elif not cmd.lane_change and vid in self.onboard_lc and self.onboard_lc[vid][1] != int(index):
-                    self.onboard_lc[vid] = (edge, int(index))  # called off: back to the middle of its lane
-                elif tick and vid not in self.onboard_lc and abs(sim.lateral_lane_position_m(vid)) > 0.1:
-                    self.onboard_lc[vid] = (edge, int(index))  # off its lane's centre (after an RSU-driven change)
-            if vid in self.onboard_lc:
-                self._onboard_lane_change(vid, edge, index)
-
-    def _onboard_lane_change(self, vid: str, edge: str, index: str) -> None:
-        """Carry a commanded lane change through, as a lateral move to the target lane's centre
-        (``changeSublane``: a standing car that ``changeLane`` leaves stuck still moves), then
-        centre the car in its new lane (the sublane model leaves it where the move ended)."""
-        sim = self.sim
-        target_edge, target = self.onboard_lc[vid]
-        if edge != target_edge:
-            del self.onboard_lc[vid]
-            return
-        lat = sim.lateral_lane_position_m(vid)
-        here = int(index)
-        if here != target:  # lateral offsets grow towards the higher lane index
-            net = self.site.net
-            half = (net.getLane(f"{edge}_{here}").getWidth() + net.getLane(f"{edge}_{target}").getWidth()) / 2.0
-            sim.move_laterally(vid, math.copysign(half, target - here) - lat)
-        elif abs(lat) > 0.05:
-            sim.move_laterally(vid, -lat)
-        else:
-            del self.onboard_lc[vid]
+    @property
+    def cruising(self) -> set[str]:
+        """The CAVs on their approach, driven by :meth:`cruise` (the stack's own set: discard to hand one to the planner)."""
+        return self.onboard.cruising
 
     def _first_seen(self, vid: str) -> dict[str, float]:
         """When the CAV's own sensor and the RSU first saw the passage's most critical foe [s]; NaN if never."""
