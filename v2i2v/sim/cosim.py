@@ -60,10 +60,6 @@ STRING_COLUMNS = {"vehicle_id", "other_id", "kind", "detail", "site", "controlle
                   "ended_by", "scenario", "conflict_type"}
 
 
-class RunInterrupted(Exception):
-    """Raised inside the loop by a stop request (Ctrl-C) so the run can close cleanly."""
-
-
 @dataclass(frozen=True)
 class StepResult:
     """What one :meth:`CoSimulation.step` did; the env reads this, not the co-simulation's attributes."""
