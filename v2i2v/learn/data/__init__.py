@@ -1,0 +1,2 @@
+"""Trajectory data for offline pre-training: the inD format, recordings of SUMO drives, and
+transitions replayed through the shared observation codec."""
