@@ -8,7 +8,7 @@ process) with SSM logging every vehicle pair (threshold 3 s, range 50 m) into
 ``<out>/<site>/<controller>/ssm.xml``; finished runs are reused on a rerun. Then one row per
 run: conflict rate (unique in-scope events per passage) and by type, collisions, mean
 travel time, DRAC mean and variance, the agreement of our vehicle conflict pairs with
-SSM's (precision / recall, :mod:`v2i2v.metrics.ssm`), the applied commands' age p50/p99
+SSM's (precision / recall, and precision with a 0.1 s band above the threshold, :mod:`v2i2v.metrics.ssm`), the applied commands' age p50/p99
 and the share of RSU-commanded lane changes that completed. Written to ``<out>/matrix.csv``
 and printed as Markdown.
 """
@@ -59,6 +59,8 @@ def row(folder: Path) -> dict:
         "drac_mean": s["drac_mean"], "drac_var": s["drac_var"],
         "ssm_ours": len(agree.ours) if agree else None, "ssm_theirs": len(agree.ssm) if agree else None,
         "ssm_precision": agree.precision if agree else None, "ssm_recall": agree.recall if agree else None,
+        # ours counted as found when SSM's minTTC is within 0.1 s above the threshold (SSM logs to 3 s)
+        "ssm_precision_band": agree.banded_precision(0.1) if agree else None,
         "age_p50_ms": None if s.get("command_age_p50_s") is None else 1000 * s["command_age_p50_s"],
         "age_p99_ms": None if s.get("command_age_p99_s") is None else 1000 * s["command_age_p99_s"],
         "lane_changes": f"{s.get('lane_changes_completed', 0)}/{s.get('lane_changes_commanded', 0)}",

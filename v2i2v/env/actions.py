@@ -39,3 +39,13 @@ class ExternalController(Controller):
 
     def act(self, view: RoadUsers, controlled: Sequence[str]) -> dict[str, Command]:
         return {vid: self.commands[vid] for vid in controlled if vid in self.commands}
+
+
+class SumoDrivers(ExternalController):
+    """The demonstrators: no takeover (``takes_over`` False), SUMO's own driver model with the
+    site's HDV driver parameters (the drivers of a recording, :mod:`v2i2v.learn.data.record`)
+    drives every CAV of the episode once its approach ends. The env still makes a CAV an agent
+    in the service area and scores its decisions; the actions are ignored."""
+
+    name = "sumo-drivers"
+    takes_over = False

@@ -9,7 +9,11 @@ the episode clock starts at that first decision. Until its takeover each CAV of 
 episode cruises at its planned speed with car following only; :attr:`planned_arrival_s`
 and :attr:`arrival_at_takeover_s` (the takeover time plus the time from there to its
 conflict area at its speed) hold, per CAV, the planned and the realised arrival, and
-:attr:`takeover_s` when it became an agent. The co-simulation runs without its passage
+:attr:`takeover_s` when it became an agent. With a controller that does not take over
+(:class:`~v2i2v.env.actions.SumoDrivers`, the demonstrators of :mod:`v2i2v.learn.normalized`)
+the same episode runs with each CAV given to SUMO's own driver model, with the site's HDV
+driver parameters, where its approach ends: it still becomes an agent in the service area
+and its decisions are scored, but the actions are ignored. The co-simulation runs without its passage
 tracker (``RunConfig.track_passages`` False): the env computes its own reward, and
 SUMO's collisions still come to it as "collision" events. ``reset(options=...)`` is checked against
 :class:`~v2i2v.env.episodes.EpisodeOptions` (``n_cavs``, ``arrival_spread_s``,
@@ -73,6 +77,7 @@ from v2i2v.env.observation import N_FEATURES, Observation, distance_to_destinati
 from v2i2v.env.reward import TERMS, pair_ttcs, reward_terms
 from v2i2v.env.warmstart import PoolSpec, WarmStartPool, warm_up
 from v2i2v.sim.cosim import CoSimulation, StepResult
+from v2i2v.twin.handover import OWN_LANE_CHANGE_MODE, OWN_SPEED_MODE
 from v2i2v.sites.site import Site, load_site
 
 TIME_EPS_S = 1e-6
@@ -337,14 +342,32 @@ class V2IParallelEnv(ParallelEnv):
             if vid not in rows or vid not in self.placements:
                 continue
             p, i = self.placements[vid], rows[vid]
-            if vid not in self.last.controlled and not self.arrivals.may_cruise(
+            taken = vid in self.last.controlled
+            if not self.controller.takes_over and taken:
+                self._release(vid)  # no takeover (the demonstrators): SUMO's driver from the zone on
+                continue
+            if not taken and not self.arrivals.may_cruise(
                     p, users.lane[i], float(users.lane_pos[i]), float(users.speed[i])):
                 cruising.discard(vid)  # short of a junction outside the zone: the onboard planner drives on
+                if not self.controller.takes_over:
+                    self._release(vid)  # no onboard planner without a takeover
                 continue
             v = self.arrivals.cruise_speed(p, users, rows[vid], by_lane)
             if abs(v - self._cruise_mps.get(vid, -1.0)) > 1e-3:  # SUMO holds a set speed till changed
                 self.cosim.cruise(vid, v)
                 self._cruise_mps[vid] = v
+
+    def _release(self, vid: str) -> None:
+        """End CAV ``vid``'s approach and give it to SUMO's own driver with the site's HDV driver
+        (a controller that does not take over, :class:`~v2i2v.env.actions.SumoDrivers`): its
+        imperfection, reaction time and impatience, a speed factor drawn as an HDV's (seeded
+        by the episode and the CAV's place in it)."""
+        self.cosim.cruising.discard(vid)
+        sim, hdv = self.cosim.sim, self.site.config.hdv
+        sim.hand_back(vid, OWN_SPEED_MODE, OWN_LANE_CHANGE_MODE)
+        rng = np.random.default_rng([self.episode_seed, 23, self.episode_cavs.index(vid)])
+        factor = float(np.clip(rng.normal(hdv.speed_factor, hdv.speed_dev), 0.2, 2.0)) if hdv.speed_dev > 0 else None
+        sim.set_driver(vid, hdv, factor)
 
     def _taken_over(self, vids: list[str]) -> None:
         """Record when each of ``vids`` became an agent and when, holding its speed (the plan's

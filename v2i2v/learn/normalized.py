@@ -14,13 +14,16 @@ undiscounted sums of the env's team reward (:mod:`v2i2v.env.reward`, the paper's
 - R_reference: the SAME episodes (the same seeds give the same warm traffic state, placement
   and draws up to the first action) driven by a reference policy: ``random`` (D4RL's: uniform
   actions in [-1, 1]^2, from ``seed``) or ``zero`` (``[0, 0]``: hold speed, keep lateral).
-- R_demonstrators: the recorded drivers' own return: for each vehicle track of the transitions
-  (a run of rows of one track id, up to its ``done``) the sum of its transitions' rewards (the
-  env's reward of each decision of the track replayed as a CAV under the RSU, success bonus
-  included), their mean. NOT the same episodes as the two above: the env cannot have SUMO's
-  driver model drive an episode's CAV under its reward (its service zone takes over every CAV
-  it scores), so the demonstrators are scored on the recorded traffic, the same site, service
-  area and reward. :attr:`NormalizedReturn.demonstrator_source` says so in every result.
+- R_demonstrators: the SAME episodes driven by the demonstrators, SUMO's own driver model
+  with the site's HDV driver parameters (the drivers of the recording): the env runs with a
+  controller that does not take over (:class:`~v2i2v.env.actions.SumoDrivers`), so each CAV
+  cruises its approach as in the other two and SUMO drives it from the service area on; the
+  env still scores each of its decisions with the same reward from the ground truth. They
+  send no actions, so their action-smoothness term is 0.
+- R_recorded (a second, labelled figure, not in the score): the recorded drivers' own return on
+  the recorded traffic: for each vehicle track of the transitions (a run of rows of one track
+  id, up to its ``done``) the sum of its transitions' rewards (the env's reward of each decision
+  of the track replayed as a CAV under the RSU, success bonus included), their mean.
 
 ``normalized`` is None when R_demonstrators equals R_reference (no scale).
 """
@@ -37,8 +40,10 @@ from v2i2v.learn.data.transitions import Transitions
 
 Reference = Literal["random", "zero"]
 REFERENCES = ("random", "zero")
-DEMONSTRATOR_SOURCE = ("replayed recorded tracks (the recording's own traffic, not the env episodes): "
-                       "mean over tracks of the summed env reward from takeover to hand-back")
+DEMONSTRATOR_SOURCE = ("the same env episodes (seeds, options) with the CAVs driven by SUMO's driver model "
+                       "(the site's HDV parameters) from the service area on, no takeover")
+RECORDED_SOURCE = ("replayed recorded tracks (the recording's own traffic, not the env episodes): "
+                   "mean over tracks of the summed env reward from takeover to hand-back")
 
 
 @dataclass(frozen=True)
@@ -53,9 +58,13 @@ class NormalizedReturn:
     reference_mean: float  # R_reference, on the same episodes [reward units]
     reference_returns: tuple[float, ...]  # each episode's return
     reference_end_reasons: tuple[str, ...]  # each reference episode's env end reason
-    demonstrator_mean: float  # R_demonstrators, mean track return of the recorded vehicles [reward units]
-    demonstrator_tracks: int  # tracks averaged
+    demonstrator_mean: float  # R_demonstrators, SUMO's drivers on the same episodes [reward units]
+    demonstrator_returns: tuple[float, ...]  # each episode's return
+    demonstrator_end_reasons: tuple[str, ...]  # each demonstrator episode's env end reason
     demonstrator_source: str  # what the demonstrators' return is computed on
+    recorded_mean: float  # R_recorded, mean replayed return of the recorded tracks (not in the score) [reward units]
+    recorded_tracks: int  # tracks averaged
+    recorded_source: str  # what the recorded tracks' return is computed on
     episodes: int  # env episodes of each policy [-]
     seed: int  # seed of the first episode [-]
 
@@ -69,8 +78,9 @@ def normalized_score(policy: float, reference: float, demonstrators: float) -> f
 
 
 def demonstrator_returns(data: Transitions) -> np.ndarray:
-    """The sum of the rewards of each recorded track, in row order (track ids may repeat across
-    recordings: a track is a run of rows of one id that ends at its ``done`` or where the id changes)."""
+    """R_recorded's parts: the sum of the rewards of each recorded track, in row order (track ids
+    may repeat across recordings: a track is a run of rows of one id that ends at its ``done`` or
+    where the id changes)."""
     if len(data) == 0:
         return np.zeros(0)
     new = np.ones(len(data), dtype=bool)
@@ -78,18 +88,23 @@ def demonstrator_returns(data: Transitions) -> np.ndarray:
     return np.bincount(np.cumsum(new) - 1, weights=data.reward.astype(float))
 
 
-Act = Callable[[dict], np.ndarray]
-"""A driver of the env's agents: an agent's observation -> its action [a_long, a_lat]."""
+Act = Callable[[dict], "np.ndarray | None"]
+"""A driver of the env's agents: an agent's observation -> its action [a_long, a_lat] (None: none)."""
 
 
-def episode_returns(site: str, act: Act, episodes: int, seed: int = 0, env_config=None,
+def episode_returns(site: str, act: Act | None, episodes: int, seed: int = 0, env_config=None,
                     on_episode: Callable[[int], None] | None = None) -> tuple[list[float], list[str]]:
     """``act`` driving single-CAV episodes ``seed, seed+1, ...`` of the env at ``site``: each
-    episode's return and end reason."""
+    episode's return and end reason. ``act`` None: the demonstrators (SUMO's drivers, no
+    takeover, :class:`~v2i2v.env.actions.SumoDrivers`) drive the same episodes."""
+    from v2i2v.env.actions import SumoDrivers
     from v2i2v.env.config import EnvConfig
     from v2i2v.env.parallel import V2IParallelEnv
 
-    env = V2IParallelEnv(site, env_config if env_config is not None else EnvConfig(n_cavs=1))
+    env = V2IParallelEnv(site, env_config if env_config is not None else EnvConfig(n_cavs=1),
+                         controller=SumoDrivers() if act is None else None)
+    if act is None:
+        act = lambda o: None  # noqa: E731  (the env ignores actions without a takeover)
     returns, reasons = [], []
     try:
         for k in range(episodes):
@@ -142,20 +157,23 @@ def reference_driver(kind: str, seed: int) -> Act:
 def normalized_return(checkpoint: Path, data: Transitions, site: str, episodes: int, seed: int = 0,
                       reference: str = "random",
                       on_episode: Callable[[int], None] | None = None) -> NormalizedReturn:
-    """The policy's normalized return (module doc): its episodes, the reference's on the same
-    episodes, the demonstrators' tracks."""
+    """The policy's normalized return (module doc): its episodes, the reference's and the
+    demonstrators' on the same episodes, and the recorded tracks' return beside them.
+    ``on_episode`` is called with 1..episodes after each episode of each of the three."""
     if episodes < 1:
         raise ValueError(f"episodes must be at least 1, got {episodes}")
     ref_act = reference_driver(reference, seed)
-    demo = demonstrator_returns(data)
+    recorded = demonstrator_returns(data)
     act, env_config = actor_driver(checkpoint)
     returns, reasons = episode_returns(site, act, episodes, seed, env_config, on_episode)
     ref_returns, ref_reasons = episode_returns(site, ref_act, episodes, seed, env_config, on_episode)
-    demo_mean = float(demo.mean()) if len(demo) else float("nan")
-    mean, ref_mean = float(np.mean(returns)), float(np.mean(ref_returns))
+    demo_returns, demo_reasons = episode_returns(site, None, episodes, seed, env_config, on_episode)
+    mean, ref_mean, demo_mean = float(np.mean(returns)), float(np.mean(ref_returns)), float(np.mean(demo_returns))
     return NormalizedReturn(
         normalized=normalized_score(mean, ref_mean, demo_mean), policy_mean=mean, policy_returns=tuple(returns),
         end_reasons=tuple(reasons), reference=reference, reference_mean=ref_mean,
         reference_returns=tuple(ref_returns), reference_end_reasons=tuple(ref_reasons),
-        demonstrator_mean=demo_mean, demonstrator_tracks=len(demo), demonstrator_source=DEMONSTRATOR_SOURCE,
-        episodes=episodes, seed=seed)
+        demonstrator_mean=demo_mean, demonstrator_returns=tuple(demo_returns),
+        demonstrator_end_reasons=tuple(demo_reasons), demonstrator_source=DEMONSTRATOR_SOURCE,
+        recorded_mean=float(recorded.mean()) if len(recorded) else float("nan"), recorded_tracks=len(recorded),
+        recorded_source=RECORDED_SOURCE, episodes=episodes, seed=seed)

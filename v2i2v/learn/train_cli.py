@@ -142,7 +142,8 @@ def _evaluate(policy: Path, transitions, site: Optional[str], episodes: int, see
     if site is None:
         _fail("the data names no site: pass --site")
     try:
-        with console.status(f"{episodes} episodes of the policy and {episodes} of the {reference} reference on {site}"):
+        with console.status(f"{episodes} episodes each of the policy, the {reference} reference and the "
+                            f"demonstrators (SUMO's drivers) on {site}"):
             result = normalized_return(policy, transitions, site, episodes, seed, reference)
     except ValueError as exc:
         _fail(str(exc))
@@ -151,7 +152,9 @@ def _evaluate(policy: Path, transitions, site: Optional[str], episodes: int, see
     console.print(f"normalized return {share}: policy {result.policy_mean:.4g} (mean of {episodes} episodes, ends: "
                   f"{', '.join(result.end_reasons)}); {reference} reference {result.reference_mean:.4g} (same episodes, "
                   f"ends: {', '.join(result.reference_end_reasons)}); demonstrators {result.demonstrator_mean:.4g} "
-                  f"(mean of {result.demonstrator_tracks} replayed recorded tracks)")
+                  f"(SUMO's drivers, same episodes, ends: {', '.join(result.demonstrator_end_reasons)}); "
+                  f"recorded tracks {result.recorded_mean:.4g} (mean of {result.recorded_tracks} replayed recorded "
+                  f"tracks, not in the score)")
     out = policy.with_suffix(".normalized.json")
     out.write_text(json.dumps({**result.__dict__, "site": site}, indent=2))
     console.print(f"written to {out}")

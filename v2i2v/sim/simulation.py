@@ -297,7 +297,9 @@ class Simulation:
         lanes = [v.getLaneID(i) for i in vids] + [p.getLaneID(i) for i in pids]
         signals = np.array([v.getSignals(i) for i in vids] + [0] * len(pids), dtype=int)
         kind = np.array([_vclass_kind(v.getVehicleClass(i)) for i in vids] + [Kind.PEDESTRIAN] * len(pids), dtype=int)
-        is_cav = np.array([v.getTypeID(i) in self._cav_types for i in vids] + [False] * len(pids), dtype=bool)
+        # a vehicle given parameters of its own (set_driver) has SUMO's singular type "<type>@<id>"
+        is_cav = np.array([v.getTypeID(i).partition("@")[0] in self._cav_types for i in vids] + [False] * len(pids),
+                          dtype=bool)
         heading = sumo_angle_to_heading(angle)
         # SUMO places vehicles by their front bumper and persons by their centre.
         if nveh:
@@ -390,6 +392,24 @@ class Simulation:
         """Give vehicle ``vid`` back to SUMO's driver: no speed imposed (``setSpeed(-1)``), the modes given."""
         self.api.vehicle.setSpeed(vid, -1)
         self.set_driving_modes(vid, speed_mode, lane_change_mode)
+
+    def set_driver(self, vid: str, params: Any, speed_factor: float | None = None) -> None:
+        """Give vehicle ``vid`` the driver of ``params`` (a site's
+        :class:`~v2i2v.sites.site.VehicleParams`): imperfection, headway, reaction time,
+        impatience, speed factor (``speed_factor``, else the mean), accelerations and gap. SUMO
+        gives it a type of its own, ``"<type>@<vid>"`` (still a CAV in :meth:`road_users`); the
+        junction model's parameters cannot be set per vehicle and stay its type's."""
+        v = self.api.vehicle
+        v.setImperfection(vid, params.sigma)
+        v.setTau(vid, params.tau_s)
+        if params.reaction_time_s > 0:
+            v.setActionStepLength(vid, params.reaction_time_s)
+        v.setImpatience(vid, params.impatience)
+        v.setSpeedFactor(vid, params.speed_factor if speed_factor is None else speed_factor)
+        v.setAccel(vid, params.accel_mps2)
+        v.setDecel(vid, params.decel_mps2)
+        v.setEmergencyDecel(vid, params.emergency_decel_mps2)
+        v.setMinGap(vid, params.min_gap_m)
 
     def set_speed(self, vid: str, speed_mps: float) -> None:
         """Impose speed ``speed_mps`` on ``vid`` until changed (-1: its driver's own again) [m/s]."""
