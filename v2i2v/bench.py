@@ -110,9 +110,9 @@ def run_case(site: str, controller: str, sim_seconds: float, perception: bool = 
             cosim.twin.tick = _timed(cosim.twin.tick, acc, "perception")
             cosim.twin.onboard_view = _timed(cosim.twin.onboard_view, acc, "perception")
         cosim.controller.act = _timed(cosim.controller.act, acc, "controller")
-        onboard = getattr(cosim, "onboard", None)  # the CAVs' own planner, under some controllers
-        if onboard is not None:
-            onboard.plan = _timed(onboard.plan, acc, "controller")
+        planner = cosim.onboard.planner  # the CAVs' own planner; None under rule
+        if planner is not None:
+            planner.plan = _timed(planner.plan, acc, "controller")
         cosim.tracker.update = _timed(cosim.tracker.update, acc, "metrics")
         steps = round(sim_seconds / cfg.step_length_s)
         users = 0
