@@ -141,3 +141,12 @@ def to_dict(obj: Any) -> Any:
     if isinstance(obj, Path):
         return str(obj)
     return obj
+
+
+def load_preset(cls: type[T], presets: dict[str, T], path: Path | None = None, preset: str = "cpu") -> T:
+    """The named ``preset`` of ``presets``, overridden by the YAML file ``path`` (unknown keys rejected)."""
+    if preset not in presets:
+        raise ConfigError(f"unknown preset {preset!r} (presets: {', '.join(presets)})")
+    if path is None:
+        return presets[preset]
+    return from_dict(cls, {**to_dict(presets[preset]), **load_yaml(path)}, source=str(path))

@@ -10,10 +10,7 @@ import v2i2v
 from v2i2v.config import ConfigError
 from v2i2v.env.episodes import ArrivalPlanner, EpisodeOptions, movement_routes, parse_options
 from v2i2v.env.paths import SiteGeometry
-from v2i2v.sites.site import NETWORKS_DIR, load_site
-
-pytestmark = pytest.mark.skipif(not (NETWORKS_DIR / "tokushima" / "site.yaml").is_file(),
-                                reason="networks/tokushima/site.yaml not there yet")
+from v2i2v.sites.site import load_site
 
 
 @pytest.fixture(scope="module")

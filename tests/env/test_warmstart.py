@@ -13,10 +13,7 @@ import v2i2v
 from v2i2v.env.warmstart import PoolSpec, WarmStartPool, warm_up
 from v2i2v.sim.demand import Demand, write_vtypes
 from v2i2v.sim.simulation import Simulation, SimulationConfig
-from v2i2v.sites.site import NETWORKS_DIR, load_site
-
-pytestmark = pytest.mark.skipif(not (NETWORKS_DIR / "tokushima" / "site.yaml").is_file(),
-                                reason="networks/tokushima/site.yaml not there yet")
+from v2i2v.sites.site import load_site
 
 SPEC = PoolSpec(step_length_s=0.05, hdvs=14, vrus=True, warmup_s=20.0, states=3, interval_s=5.0)
 

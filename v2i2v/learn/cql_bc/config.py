@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from v2i2v.config import ConfigError, from_dict, load_yaml
+from v2i2v.config import ConfigError, load_preset
 
 
 @dataclass(frozen=True)
@@ -80,9 +80,4 @@ PRESETS = {"cpu": CPU, "paper": PAPER}
 
 def load_config(path: Path | None = None, preset: str = "cpu") -> CQLBCConfig:
     """The ``preset``'s config, overridden by the YAML file ``path`` (unknown keys rejected)."""
-    if preset not in PRESETS:
-        raise ConfigError(f"unknown preset {preset!r} (presets: {', '.join(PRESETS)})")
-    base = dataclasses.asdict(PRESETS[preset])
-    if path is None:
-        return PRESETS[preset]
-    return from_dict(CQLBCConfig, {**base, **load_yaml(path)}, source=str(path))
+    return load_preset(CQLBCConfig, PRESETS, path, preset)

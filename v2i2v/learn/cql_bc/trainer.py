@@ -23,6 +23,7 @@ from v2i2v.learn.buffer import ManeuverBuffer
 from v2i2v.learn.checkpoint import CheckpointError, check_features, save_checkpoint
 from v2i2v.learn.cql_bc.config import CQLBCConfig
 from v2i2v.learn.cql_bc.torch_impl import CQLBC, Batch, CQLBCLoss
+from v2i2v.learn.curves import write_log
 from v2i2v.learn.data.transitions import Transitions
 
 CURVES = ("q1", "q2", "td1", "td2", "conservative1", "conservative2", "bc", "actor", "actor_value", "q_data")
@@ -163,17 +164,9 @@ def save(result: TrainResult, data: Transitions, path: Path) -> Path:
 
 def write_curves(history: list[dict[str, float]], csv_path: Path, png_path: Path | None = None) -> None:
     """Per-epoch losses as CSV and, with ``png_path``, a picture of the curves."""
-    import pandas as pd
-
-    frame = pd.DataFrame(history)
-    csv_path.parent.mkdir(parents=True, exist_ok=True)
-    frame.to_csv(csv_path, index=False)
-    if png_path is None or frame.empty:
+    frame, plt = write_log(history, csv_path, png_path)
+    if plt is None:
         return
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
     x = frame["epoch"]

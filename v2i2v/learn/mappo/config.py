@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from v2i2v.config import ConfigError, from_dict, load_yaml
+from v2i2v.config import ConfigError, from_dict, load_preset
 
 
 @dataclass(frozen=True)
@@ -139,11 +139,7 @@ PRESETS = {"cpu": CPU, "paper": PAPER}
 
 def load_config(path: Path | None = None, preset: str = "cpu") -> MAPPOConfig:
     """The ``preset``'s config, overridden by the YAML file ``path`` (unknown keys rejected)."""
-    if preset not in PRESETS:
-        raise ConfigError(f"unknown preset {preset!r} (presets: {', '.join(PRESETS)})")
-    if path is None:
-        return PRESETS[preset]
-    return from_dict(MAPPOConfig, {**dataclasses.asdict(PRESETS[preset]), **load_yaml(path)}, source=str(path))
+    return load_preset(MAPPOConfig, PRESETS, path, preset)
 
 
 def config_from_dict(data: dict[str, Any], source: str = "checkpoint") -> MAPPOConfig:

@@ -23,6 +23,7 @@ from v2i2v.codec.observation import N_FEATURES, ObservationConfig
 from v2i2v.config import to_dict
 from v2i2v.env.config import EnvConfig
 from v2i2v.learn.checkpoint import CheckpointError, Checkpoint, load_checkpoint, load_module, save_checkpoint
+from v2i2v.learn.curves import write_log
 from v2i2v.learn.mappo.config import MAPPOConfig, config_from_dict
 from v2i2v.learn.mappo.curriculum import PHASES, Curriculum
 from v2i2v.learn.mappo.runner import Episode, EpisodePlan, Runner
@@ -188,17 +189,9 @@ def write_curves(rows: list[dict[str, Any]], csv_path: Path, png_path: Path | No
                  window: int = 20) -> None:
     """Per-episode rows as CSV and, with ``png_path``, the average reward and the success rate
     (both over a sliding ``window`` of episodes) against episodes, phase changes marked."""
-    import pandas as pd
-
-    frame = pd.DataFrame(rows)
-    csv_path.parent.mkdir(parents=True, exist_ok=True)
-    frame.to_csv(csv_path, index=False)
-    if png_path is None or frame.empty:
+    frame, plt = write_log(rows, csv_path, png_path)
+    if plt is None:
         return
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
     x = frame["episode"]
