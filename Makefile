@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install test demo nets bench eval dist clean
+.PHONY: install test demo nets bench eval dist clean layouts
 
 install: $(STAMP)
 
@@ -35,6 +35,11 @@ eval: $(STAMP)
 	$(BIN)/v2i2v evaluate --sites hyogo,fukuoka,tokushima --controllers $(EVAL_CONTROLLERS) --seeds 0 \
 	    --passages 2000 --workers $(EVAL_WORKERS) --out $(EVAL_OUT) $(if $(EVAL_POLICY),--policy $(EVAL_POLICY))
 	$(BIN)/v2i2v report $(EVAL_OUT)
+
+# the generated test layouts (tests/layouts), every controller, 100 passages each, seed 0, one run at a time;
+# rerunning reuses finished runs
+layouts: $(STAMP)
+	$(BIN)/python benchmarks/layouts.py --out runs/layouts --passages 100 --seed 0
 
 # the wheel (bundled sites included, see setup.py) into dist/; no build isolation, so no download
 dist: $(STAMP)

@@ -8,8 +8,12 @@ SUMO's step, the road-user snapshot, perception (the local twin's tick, and
 the onboard views it serves), the controller (the RSU controller's ``act``,
 and the CAVs' onboard planner where there is one) and the passage metrics'
 ``update``. The stages are timed by wrapping those bound methods on the run's
-own instances; CPU time is reported beside wall time, as it is steadier on a
-shared machine. Each case is run a second time with perception off, to give
+own instances (exclusive times: a stage called inside another counts in its own only);
+CPU time is reported beside wall time, as it is steadier on a shared machine. Each
+case's CPU per step is also given as a ratio to SUMO's own step in the same run
+(``x_sumo``: ``simulationStep`` alone, the same traffic, no queries) beside issue 13's
+target (:data:`TARGET_X_SUMO`), and the twin's perception as CPU per decision
+interval. Each case is run a second time with perception off, to give
 perception's cost per simulated second. Prints a table and writes
 ``runs/bench/bench.json``.
 
@@ -42,6 +46,15 @@ STAGES = ("sumo_step", "road_users", "perception", "controller", "metrics")
 DEFAULT_CONTROLLERS = ("rule", "rsu-fcfs", "autoware", "coop-perception")
 """Controllers benchmarked by default, those the build has."""
 
+TARGET_X_SUMO = {"rule": 1.5, "policy": 5.0}
+"""Issue 13's targets: CPU per step at most this many times SUMO's own step; the CAV controllers 3x."""
+CAV_CONTROLLER_TARGET_X = 3.0
+
+
+def target_x_sumo(controller: str) -> float:
+    """The target ratio of ``controller``'s CPU per step to SUMO's own step (:data:`TARGET_X_SUMO`)."""
+    return TARGET_X_SUMO.get(controller, CAV_CONTROLLER_TARGET_X)
+
 
 @dataclasses.dataclass(frozen=True)
 class BenchResult:
@@ -55,7 +68,9 @@ class BenchResult:
     wall_s: float  # wall time of the stepping loop [s]
     cpu_s: float  # CPU time of this process in the loop [s] (steadier than wall time on a shared machine)
     stage_s: dict[str, float]  # wall time per stage, STAGES plus "other" [s]
+    stage_cpu_s: dict[str, float]  # CPU time per stage, STAGES plus "other" [s] (steadier on a shared machine)
     road_users_mean: float  # mean snapshot size [-]
+    decision_interval_s: float = 0.1  # the controllers' (and the CAVs' planners') decision interval [s]
 
     @property
     def ms_per_step(self) -> float:
@@ -64,6 +79,19 @@ class BenchResult:
     @property
     def cpu_ms_per_step(self) -> float:
         return 1e3 * self.cpu_s / max(self.steps, 1)
+
+    @property
+    def x_sumo(self) -> float:
+        """CPU per step over SUMO's own ``simulationStep`` in the same run (the same traffic, no
+        queries): what the testbed costs around SUMO, as issue 13's targets count it."""
+        sumo = self.stage_cpu_s.get("sumo_step", 0.0)
+        return self.cpu_s / sumo if sumo > 0 else float("nan")
+
+    @property
+    def perception_ms_per_decision(self) -> float:
+        """CPU of the twin's perception (ticks and onboard views) per decision interval [ms]."""
+        decisions = self.sim_seconds / self.decision_interval_s
+        return 1e3 * self.stage_cpu_s.get("perception", 0.0) / decisions if decisions > 0 else float("nan")
 
     @property
     def wall_per_sim_s(self) -> float:
@@ -76,18 +104,35 @@ class BenchResult:
     def as_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
         d.update(ms_per_step=self.ms_per_step, cpu_ms_per_step=self.cpu_ms_per_step, wall_per_sim_s=self.wall_per_sim_s,
-                 real_time_factor=self.real_time_factor,
-                 stage_ms_per_step={k: 1e3 * v / max(self.steps, 1) for k, v in self.stage_s.items()})
+                 real_time_factor=self.real_time_factor, x_sumo=self.x_sumo,
+                 target_x_sumo=target_x_sumo(self.controller), meets_target=bool(self.x_sumo <= target_x_sumo(self.controller)),
+                 perception_ms_per_decision=self.perception_ms_per_decision,
+                 stage_ms_per_step={k: 1e3 * v / max(self.steps, 1) for k, v in self.stage_s.items()},
+                 stage_cpu_ms_per_step={k: 1e3 * v / max(self.steps, 1) for k, v in self.stage_cpu_s.items()})
         return d
 
 
-def _timed(fn: Callable[..., Any], acc: dict[str, float], stage: str) -> Callable[..., Any]:
+def _timed(fn: Callable[..., Any], acc: dict[str, float], stage: str, exclusive: bool = False) -> Callable[..., Any]:
+    """``fn`` adding its wall time to ``acc[stage]`` and its CPU time to ``acc[stage + "@cpu"]``.
+
+    ``exclusive``: a timed call made inside another exclusive one (the onboard planner asking the
+    twin for its view) counts in its own stage and is taken out of the caller's, so the stages add up.
+    """
+    stack = acc.setdefault("@stack", [])  # type: ignore[arg-type]  # the open timed calls' stages
+
     def wrapper(*args: Any, **kwargs: Any) -> Any:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
+        stack.append(stage)
         try:
             return fn(*args, **kwargs)
         finally:
-            acc[stage] += time.perf_counter() - t0
+            stack.pop()
+            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+            acc[stage] += wall
+            acc[stage + "@cpu"] += cpu
+            if exclusive and stack:
+                acc[stack[-1]] -= wall
+                acc[stack[-1] + "@cpu"] -= cpu
 
     return wrapper
 
@@ -104,16 +149,16 @@ def run_case(site: str, controller: str, sim_seconds: float, perception: bool = 
     cosim.start()
     try:
         sim = cosim.sim
-        sim.step = _timed(sim.step, acc, "sumo_step")
-        sim.road_users = _timed(sim.road_users, acc, "road_users")
+        sim.step = _timed(sim.step, acc, "sumo_step", exclusive=True)
+        sim.road_users = _timed(sim.road_users, acc, "road_users", exclusive=True)
         if cosim.twin is not None:
-            cosim.twin.tick = _timed(cosim.twin.tick, acc, "perception")
-            cosim.twin.onboard_view = _timed(cosim.twin.onboard_view, acc, "perception")
-        cosim.controller.act = _timed(cosim.controller.act, acc, "controller")
+            cosim.twin.tick = _timed(cosim.twin.tick, acc, "perception", exclusive=True)
+            cosim.twin.onboard_view = _timed(cosim.twin.onboard_view, acc, "perception", exclusive=True)
+        cosim.controller.act = _timed(cosim.controller.act, acc, "controller", exclusive=True)
         planner = cosim.onboard.planner  # the CAVs' own planner; None under rule
         if planner is not None:
-            planner.plan = _timed(planner.plan, acc, "controller")
-        cosim.tracker.update = _timed(cosim.tracker.update, acc, "metrics")
+            planner.plan = _timed(planner.plan, acc, "controller", exclusive=True)
+        cosim.tracker.update = _timed(cosim.tracker.update, acc, "metrics", exclusive=True)
         steps = round(sim_seconds / cfg.step_length_s)
         users = 0
         t0, c0 = time.perf_counter(), time.process_time()
@@ -125,9 +170,12 @@ def run_case(site: str, controller: str, sim_seconds: float, perception: bool = 
         cosim.close()
     stage_s = {k: acc[k] for k in STAGES}
     stage_s["other"] = max(wall - sum(stage_s.values()), 0.0)
+    stage_cpu_s = {k: acc[k + "@cpu"] for k in STAGES}
+    stage_cpu_s["other"] = max(cpu - sum(stage_cpu_s.values()), 0.0)
     return BenchResult(site=cosim.site.name, controller=controller, perception=perception,
                        sim_seconds=steps * cfg.step_length_s, steps=steps, wall_s=wall, cpu_s=cpu, stage_s=stage_s,
-                       road_users_mean=users / max(steps, 1))
+                       stage_cpu_s=stage_cpu_s, road_users_mean=users / max(steps, 1),
+                       decision_interval_s=cfg.decision_interval_s)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -230,18 +278,22 @@ def _env_table(results: list[EnvBenchResult]):
 def _table(results: list[BenchResult], perception_cost: dict[tuple[str, str], float]):
     from rich.table import Table
 
-    table = Table(title="v2i2v co-simulation benchmark: wall ms per step, by stage, unless noted")
+    table = Table(title="v2i2v co-simulation benchmark: CPU ms per step, by stage, unless noted (x SUMO: CPU per "
+                        "step over SUMO's own step in the run, against the target)")
     table.add_column("site")
     table.add_column("controller")
-    for col in ("perc.", "users", "ms/step", "cpu ms/step", "wall s/sim s", "RTF", *STAGES, "other", "perc. s/sim s"):
+    for col in ("perc.", "users", "wall ms/step", "cpu ms/step", "x SUMO", "target", "RTF", *STAGES, "other",
+                "perc. ms/decision", "perc. s/sim s"):
         table.add_column(col, justify="right")
     for r in results:
-        per = [1e3 * r.stage_s[k] / max(r.steps, 1) for k in (*STAGES, "other")]
+        per = [1e3 * r.stage_cpu_s[k] / max(r.steps, 1) for k in (*STAGES, "other")]
         cost = perception_cost.get((r.site, r.controller)) if r.perception else None
+        target = target_x_sumo(r.controller)
         table.add_row(r.site, r.controller, "on" if r.perception else "off", f"{r.road_users_mean:.1f}",
-                      f"{r.ms_per_step:.2f}", f"{r.cpu_ms_per_step:.2f}", f"{r.wall_per_sim_s:.3f}",
-                      f"{r.real_time_factor:.1f}",
-                      *(f"{v:.2f}" for v in per), "" if cost is None else f"{cost:.3f}")
+                      f"{r.ms_per_step:.2f}", f"{r.cpu_ms_per_step:.2f}", f"{r.x_sumo:.1f}",
+                      f"{target:g}" + (" ok" if r.x_sumo <= target else ""), f"{r.real_time_factor:.1f}",
+                      *(f"{v:.2f}" for v in per), f"{r.perception_ms_per_decision:.2f}" if r.perception else "",
+                      "" if cost is None else f"{cost:.3f}")
     return table
 
 

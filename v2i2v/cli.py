@@ -112,7 +112,8 @@ def simulate(
     site: Optional[str] = typer.Option(None, "--site", help="Bundled site name (hyogo, fukuoka, tokushima, campus) or a site folder (required without --config)."),
     controller: str = typer.Option("rsu-fcfs", "--controller", help="Who drives the CAVs in the RSU zone."),
     controller_option: list[str] = typer.Option([], "--controller-option", help="A setting of the controller's config, key=value (repeatable; nested keys dotted: planner.min_gap_m=3)."),
-    policy: Optional[Path] = typer.Option(None, "--policy", help="Checkpoint of --controller policy (the same as --controller-option checkpoint=PATH)."),
+    policy: Optional[Path] = typer.Option(None, "--policy", help="Checkpoint of --controller policy (the same as --controller-option checkpoint=PATH; default: the shipped policy)."),
+    shield: bool = typer.Option(False, "--shield", help="--controller policy: check every command against the stopping distance to the road users on the CAV's path, braking where it must (the same as --controller-option shield=true)."),
     config_file: Optional[Path] = typer.Option(None, "--config", help="Run from this config file (a run's config.yaml reruns it); only --out, --overwrite and --show-perception may be added."),
     passages: int = typer.Option(200, "--passages", help="CAV passages to complete."),
     seed: int = typer.Option(0, "--seed", help="Seed of SUMO and every random stream."),
@@ -203,6 +204,14 @@ def _config_from_options(p: dict[str, Any]):
         if controller != "policy":
             raise ValueError(f"--policy is the checkpoint of --controller policy, not of {controller!r}")
         options = {**options, "checkpoint": str(p["policy"])}
+    if p["shield"]:
+        if controller != "policy":
+            raise ValueError(f"--shield is an option of --controller policy, not of {controller!r}")
+        options = {**options, "shield": True}
+    if controller == "policy" and options.get("checkpoint") is None:  # the shipped policy, named in config.yaml
+        from v2i2v.policies import default_policy
+
+        options = {**options, "checkpoint": str(default_policy())}
     return RunConfig(site=p["site"], controller=controller, controller_options=options, passages=p["passages"],
                      seed=p["seed"], scenario=p["scenario"], scenario_pedestrian=p["pedestrian"], step_length_s=step,
                      decision_interval_s=interval, warmup_s=p["warmup"], radius_m=p["radius"], downlink=link,
@@ -264,7 +273,8 @@ def evaluate(
     workers: int = typer.Option(2, "--workers", help="Parallel jobs (processes, or CPUs of a local Ray)."),
     backend: str = typer.Option("process", "--backend", help="process (spawned processes) or ray (Ray tasks; pip install 'v2i2v[ray]')."),
     address: Optional[str] = typer.Option(None, "--address", help="--backend ray: the cluster ('auto': the running one; default: a local one for the batch)."),
-    policy: Optional[Path] = typer.Option(None, "--policy", help="Checkpoint of the policy controller's jobs."),
+    policy: Optional[Path] = typer.Option(None, "--policy", help="Checkpoint of the policy controller's jobs (default: the shipped policy)."),
+    shield: bool = typer.Option(False, "--shield", help="The policy controller's jobs run with the safety shield."),
     max_sim_time: Optional[float] = typer.Option(None, "--max-sim-time", help="Stop a run after this much simulated time [s] (default 300 s per passage)."),
     out: Path = typer.Option(Path("runs/eval"), "--out", help="Output folder."),
     overwrite: bool = typer.Option(False, "--overwrite", help="Run every job again, replacing finished runs in --out."),
@@ -301,8 +311,15 @@ def evaluate(
         controller_list = [c.strip() for c in controllers.split(",") if c.strip()]
         if policy is not None and "policy" not in controller_list:
             raise ValueError("--policy is the checkpoint of the policy controller, which --controllers does not name")
-        jobs = jobs_for(base, site_list, controller_list, parse_seeds(seeds), out, settings, loss_model,
-                        {"policy": {"checkpoint": str(policy)}} if policy is not None else None)
+        if shield and "policy" not in controller_list:
+            raise ValueError("--shield is an option of the policy controller, which --controllers does not name")
+        options = None
+        if "policy" in controller_list:  # the checkpoint named in every job's config (default: the shipped one)
+            from v2i2v.policies import default_policy
+
+            options = {"policy": {"checkpoint": str(policy if policy is not None else default_policy()),
+                                  **({"shield": True} if shield else {})}}
+        jobs = jobs_for(base, site_list, controller_list, parse_seeds(seeds), out, settings, loss_model, options)
         todo, outcomes = plan(jobs, overwrite)
     except (ConfigError, OutputError, ValueError) as exc:
         fail(str(exc))

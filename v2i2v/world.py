@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import IntEnum
+from typing import Any
 
 import numpy as np
 
@@ -33,10 +34,23 @@ def sumo_angle_to_heading(angle_deg: np.ndarray | float) -> np.ndarray:
     return np.radians(90.0 - np.asarray(angle_deg, dtype=float))
 
 
+def unit_vectors(heading: np.ndarray) -> np.ndarray:
+    """(..., 2) unit vectors (cos, sin) of ``heading`` (``np.stack`` of the two, in fewer numpy calls)."""
+    c = np.cos(heading)
+    out = np.empty(c.shape + (2,))
+    out[..., 0] = c
+    out[..., 1] = np.sin(heading)
+    return out
+
+
 def front_to_centre(front_xy: np.ndarray, heading: np.ndarray, length: np.ndarray) -> np.ndarray:
     """Footprint centre from SUMO's front-bumper position."""
-    direction = np.stack([np.cos(heading), np.sin(heading)], axis=-1)
-    return np.asarray(front_xy, dtype=float) - direction * (np.asarray(length)[..., None] / 2.0)
+    half = np.asarray(length) / 2.0
+    front_xy = np.asarray(front_xy, dtype=float)
+    out = np.empty(np.broadcast_shapes(front_xy.shape, np.shape(heading) + (2,)))
+    out[..., 0] = front_xy[..., 0] - np.cos(heading) * half  # component by component: fewer numpy calls
+    out[..., 1] = front_xy[..., 1] - np.sin(heading) * half
+    return out
 
 
 @dataclass(frozen=True)
@@ -65,7 +79,7 @@ class RoadUsers:
     @property
     def velocity(self) -> np.ndarray:
         """(n, 2) velocity vector [m/s]."""
-        return self.speed[:, None] * np.stack([np.cos(self.heading), np.sin(self.heading)], axis=1)
+        return self.speed[:, None] * unit_vectors(self.heading)
 
     @property
     def is_vru(self) -> np.ndarray:
@@ -80,11 +94,11 @@ class RoadUsers:
         """The users at ``rows`` (an index array or boolean mask)."""
         rows = np.asarray(rows)
         if rows.dtype == bool:
-            rows = np.flatnonzero(rows)
-        pick = lambda seq: tuple(seq[i] for i in rows)  # noqa: E731
-        return RoadUsers(
+            rows = rows.ravel().nonzero()[0]
+        at = rows.tolist()  # plain ints: indexing a tuple with numpy integers is several times slower
+        return RoadUsers.made(
             time_s=self.time_s,
-            ids=pick(self.ids),
+            ids=tuple([self.ids[i] for i in at]),
             kind=self.kind[rows],
             is_cav=self.is_cav[rows],
             xy=self.xy[rows],
@@ -93,10 +107,31 @@ class RoadUsers:
             accel=self.accel[rows],
             length=self.length[rows],
             width=self.width[rows],
-            lane=pick(self.lane) if self.lane else (),
+            lane=tuple([self.lane[i] for i in at]) if self.lane else (),
             lane_pos=self.lane_pos[rows] if len(self.lane_pos) else self.lane_pos,
             signals=self.signals[rows] if len(self.signals) else self.signals,
         )
+
+    def rows_between(self, start: int, stop: int) -> "RoadUsers":
+        """The users at rows ``start`` to ``stop`` (excluded): :meth:`subset` of that range, its arrays
+        views of these (cheaper than a gather)."""
+        return RoadUsers.made(
+            time_s=self.time_s, ids=self.ids[start:stop], kind=self.kind[start:stop], is_cav=self.is_cav[start:stop],
+            xy=self.xy[start:stop], heading=self.heading[start:stop], speed=self.speed[start:stop],
+            accel=self.accel[start:stop], length=self.length[start:stop], width=self.width[start:stop],
+            lane=self.lane[start:stop] if self.lane else (),
+            lane_pos=self.lane_pos[start:stop] if len(self.lane_pos) else self.lane_pos,
+            signals=self.signals[start:stop] if len(self.signals) else self.signals,
+        )
+
+    @classmethod
+    def made(cls, **fields: Any) -> "RoadUsers":
+        """``RoadUsers(**fields)`` with every field given, for the per-step code that makes many: the
+        frozen dataclass's ``__init__`` (a guarded ``object.__setattr__`` per field) is skipped; there
+        is no ``__post_init__`` to skip."""
+        obj = object.__new__(cls)
+        obj.__dict__.update(fields)
+        return obj
 
     @staticmethod
     def empty(time_s: float = 0.0) -> "RoadUsers":
@@ -106,8 +141,18 @@ class RoadUsers:
 
 def footprints(xy: np.ndarray, heading: np.ndarray, length: np.ndarray, width: np.ndarray) -> np.ndarray:
     """(n, 4, 2) corners of oriented rectangles, counter-clockwise from rear-right."""
+    # centre -/+ half the length along the heading, -/+ half the width to the left, component by
+    # component (the same operations, in the same order, as on stacked vectors; fewer numpy calls)
     c, s = np.cos(heading), np.sin(heading)
-    fwd = np.stack([c, s], axis=-1) * (np.asarray(length)[:, None] / 2)
-    left = np.stack([-s, c], axis=-1) * (np.asarray(width)[:, None] / 2)
+    half_l, half_w = np.asarray(length) / 2, np.asarray(width) / 2
+    fx, fy = c * half_l, s * half_l
+    lx, ly = -s * half_w, c * half_w
     xy = np.asarray(xy, dtype=float)
-    return np.stack([xy - fwd - left, xy + fwd - left, xy + fwd + left, xy - fwd + left], axis=1)
+    x, y = xy[..., 0], xy[..., 1]
+    rear_x, rear_y, front_x, front_y = x - fx, y - fy, x + fx, y + fy
+    out = np.empty(np.broadcast_shapes(x.shape, fx.shape, lx.shape) + (4, 2))
+    out[:, 0, 0], out[:, 0, 1] = rear_x - lx, rear_y - ly
+    out[:, 1, 0], out[:, 1, 1] = front_x - lx, front_y - ly
+    out[:, 2, 0], out[:, 2, 1] = front_x + lx, front_y + ly
+    out[:, 3, 0], out[:, 3, 1] = rear_x + lx, rear_y + ly
+    return out

@@ -1,10 +1,13 @@
 """The onboard planner (``autoware``, ``coop-perception``) on hand-built snapshots of the
 bundled sites: car-following, pedestrians it sees and does not see, gap acceptance and
-right of way, signals, stop signs, lane changes."""
+right of way, signals, stop signs, lane changes; cars standing turned in the junction,
+by their footprints, and the deadlock rule, in scenes driven by the planner (also on a
+45-degree crossroads built here)."""
 
 from __future__ import annotations
 
 import math
+import subprocess
 
 import numpy as np
 import pytest
@@ -15,7 +18,8 @@ from v2i2v.controllers.autoware import (
     AutowareController, AutowareParams, CoopPerceptionController, OnboardPlanner, _idm,
 )
 from v2i2v.controllers.kinematics import idm_accel
-from v2i2v.sites.site import Site, load_site
+from v2i2v.sim.simulation import sumo_binary
+from v2i2v.sites.site import RSUConfig, Route, Site, SiteConfig, load_site
 from v2i2v.world import Kind, RoadUsers
 
 DT = 0.05
@@ -26,6 +30,27 @@ STOP_LINE = 93.25  # campus: every approach lane's length; its stop line and nea
 @pytest.fixture(scope="module")
 def campus() -> Site:
     return load_site("campus")
+
+
+@pytest.fixture(scope="module")
+def acute(tmp_path_factory) -> Site:
+    """A crossroads whose minor road (arms n and s) crosses the main road (w-e) at 45 degrees, one lane
+    and a sidewalk each way, crosswalks on every arm, left-hand traffic, centre at (0, 0)."""
+    folder = tmp_path_factory.mktemp("acute")
+    nodes = {"C": (0, 0), "E": (200, 0), "W": (-200, 0), "N": (106.07, 106.07), "S": (-106.07, -106.07)}
+    (folder / "x.nod.xml").write_text("<nodes>" + "".join(
+        f'<node id="{n}" x="{x}" y="{y}" type="priority"/>' for n, (x, y) in nodes.items()) + "</nodes>")
+    arms = [("e", "E", 2), ("w", "W", 2), ("n", "N", 1), ("s", "S", 1)]
+    (folder / "x.edg.xml").write_text("<edges>" + "".join(
+        f'<edge id="{a}_in" from="{n}" to="C" numLanes="1" speed="13.89" priority="{p}" sidewalkWidth="2"/>'
+        f'<edge id="{a}_out" from="C" to="{n}" numLanes="1" speed="13.89" priority="{p}" sidewalkWidth="2"/>'
+        for a, n, p in arms) + "</edges>")
+    subprocess.run([str(sumo_binary("netconvert")), "--lefthand", "-n", "x.nod.xml", "-e", "x.edg.xml",
+                    "--crossings.guess", "--no-turnarounds", "-o", "x.net.xml", "--no-warnings"],
+                   cwd=folder, check=True, capture_output=True)
+    routes = [Route(f"{a}_{b}", [f"{a}_in", f"{b}_out"], "straight") for a, b in ("we", "ns")]
+    return Site(folder, SiteConfig(name="acute", layout="45-degree crossroads", net="x.net.xml",
+                                   rsu=RSUConfig(position=(0.0, 6.5)), routes=routes))
 
 
 def vehicle(site: Site, vid: str, lane: str, pos: float, speed: float, cav: bool = False) -> dict:
@@ -247,3 +272,170 @@ def test_does_not_enter_a_junction_it_could_not_clear(campus):
     room = vehicle(campus, "far", exit_lane, 40.0, 0.0)  # standing far enough past the junction
     reached, _ = drive(planner_for(campus), campus, "n_s", "n_in_1", 80.0, 5.0, [room], seconds=10.0)
     assert reached > STOP_LINE + 5.0
+
+
+# -- a car waiting turned in the junction, and deadlocks ---------------------------------------
+
+
+def on_path(site: Site, planner: OnboardPlanner, vid: str, route: str, lane: str, s: float, speed: float = 0.0,
+            cav: bool = True) -> dict:
+    """A car with its front ``s`` [m] along the path of ``route`` from the start of ``lane``, set as SUMO
+    sets a car: its centre midway between its front and its rear on the path, heading from rear to front."""
+    path = planner.map.path(site.route(route).edges, lane)
+
+    def point(d: float) -> tuple[float, float]:
+        if d < 0.0:  # behind the path's start: along its first lane's first segment
+            (x0, y0), (x1, y1) = site.net.getLane(path.lanes[0]).getShape()[:2]
+            u = math.hypot(x1 - x0, y1 - y0)
+            return x0 + (x1 - x0) * d / u, y0 + (y1 - y0) * d / u
+        j = max(k for k, start in enumerate(path.starts) if start <= d + 1e-9)
+        return geom.positionAtShapeOffset(site.net.getLane(path.lanes[j]).getShape(), d - path.starts[j])
+
+    j = max(k for k, start in enumerate(path.starts) if start <= s + 1e-9)
+    (fx, fy), (bx, by) = point(s), point(s - 4.5)
+    return dict(id=vid, kind=Kind.CAR, x=(fx + bx) / 2, y=(fy + by) / 2, heading=math.atan2(fy - by, fx - bx),
+                speed=speed, length=4.5, width=1.8, lane=path.lanes[j], pos=(s - path.starts[j]) / path.scales[j],
+                cav=cav)
+
+
+def drive_together(site: Site, planner: OnboardPlanner, cavs: dict[str, tuple[str, str, float]],
+                   others: list[dict], seconds: float) -> tuple[dict[str, np.ndarray], float]:
+    """Drive CAVs (id -> (route, lane, path distance of the front [m])) from standstill along their
+    routes under one shared planner, each seeing all the others, the ``others`` frozen; returns each
+    CAV's path distance at every step and the least distance between any two footprints [m]."""
+    import shapely
+
+    from v2i2v.world import footprints
+
+    s = {vid: c[2] for vid, c in cavs.items()}
+    v = dict.fromkeys(cavs, 0.0)
+    trace: dict[str, list[float]] = {vid: [] for vid in cavs}
+    accel: dict[str, float] = {}
+    closest = math.inf
+    for k in range(round(seconds / DT)):
+        rows = [on_path(site, planner, vid, cavs[vid][0], cavs[vid][1], s[vid], v[vid]) for vid in cavs] + others
+        everyone = users(rows, time_s=k * DT)
+        boxes = shapely.polygons(footprints(everyone.xy, everyone.heading, everyone.length, everyone.width))
+        for a in range(len(rows)):
+            for b in range(a + 1, len(rows)):
+                closest = min(closest, float(shapely.distance(boxes[a], boxes[b])))
+        if k % 2 == 0:
+            for vid in cavs:
+                view = users([r for r in rows if r["id"] != vid], time_s=k * DT)
+                accel[vid] = planner.plan(vid, everyone, view, site.route(cavs[vid][0])).accel_mps2
+        for vid in cavs:
+            v_new = max(0.0, v[vid] + accel[vid] * DT)
+            s[vid] += (v[vid] + v_new) / 2.0 * DT
+            v[vid] = v_new
+            trace[vid].append(s[vid])
+    return {vid: np.array(t) for vid, t in trace.items()}, closest
+
+
+@pytest.mark.parametrize("turner_pos, brakes", [(7.2, True), (12.0, False)])
+def test_a_turning_car_waiting_in_the_junction_with_its_rear_in_the_corridor_is_a_leader(turner_pos, brakes):
+    """Fukuoka, from the south: a car turning right (to the east) stands at its waiting point inside
+    the junction, turned ~40 degrees off the straight path it left. Its centre is beside the ego's
+    corridor but its rear corner is in it; further round the turn it is clear. (The test of the
+    footprint-corner fix backed out in 22c8609, back with the deadlock rule.)"""
+    site = load_site("fukuoka")
+    planner = planner_for(site)
+    ego = vehicle(site, "ego", ":C_1_0", 1.2, 6.0, cav=True)  # straight on, just into the junction
+    turner = vehicle(site, "turner", ":C_17_0", turner_pos, 0.0)
+    cmd = planner.plan("ego", users([ego, turner]), users([turner]), site.route("s_n"))
+    free = idm_accel(6.0, site.net.getLane(":C_1_0").getSpeed(), math.inf, 0.0, planner.idm)
+    assert (cmd.accel_mps2 < 0.0) == brakes
+    if not brakes:
+        assert cmd.accel_mps2 == pytest.approx(free, abs=1e-6)
+
+
+def test_stops_behind_a_car_waiting_turned_in_the_junction(campus):
+    """A car turning left off the same lane stands 7 m into the junction (waiting for a pedestrian, say),
+    turned, its rear in the through lane: the CAV going straight on stops behind its footprint. Without
+    the footprint check (``footprint_obstacles=False``: only cars aligned with its path are leaders) it
+    drives into it."""
+    for params, clear in ((AutowareParams(), True), (AutowareParams(footprint_obstacles=False), False)):
+        planner = OnboardPlanner(campus, DT, params)
+        turner = on_path(campus, planner, "turner", "w_n", "w_in_1", STOP_LINE + 7.0, cav=False)
+        trace, closest = drive_together(campus, planner, {"ego": ("w_e", "w_in_1", 75.0)}, [turner], 10.0)
+        if clear:
+            assert closest > 1.0 and trace["ego"][-1] < STOP_LINE
+        else:
+            assert closest < 0.05
+
+
+# Campus (one lane each way, the main road west-east): pairs of CAVs standing in the junction with each
+# one's footprint within the other's corridor (its width plus overlap_margin_m a side), so that
+# neither drives on; (their (route, lane, path distance of the front [m])), who goes first.
+MUTUAL = {
+    # the main road's through car has the right of way over the right-turner (who crosses it) and has
+    # room at deadlock_margin_m: it goes first
+    "right of way": ({"turner": ("w_s", "w_in_1", 97.25), "through": ("e_w", "e_in_1", 102.25)}, "through"),
+    # two right-turners from the main road, each with room: the one with the right of way goes first
+    "both could": ({"west": ("w_s", "w_in_1", 99.75), "east": ("e_n", "e_in_1", 99.75)}, "west"),
+    # the main road's car has the right of way but no room: the side-road car goes first
+    "only one can": ({"main": ("w_e", "w_in_1", 100.25), "side": ("n_s", "n_in_1", 97.75)}, "side"),
+}
+
+
+@pytest.mark.parametrize("case", MUTUAL)
+def test_two_cavs_in_each_others_way_are_broken_out_by_the_deadlock_rule(campus, case):
+    """Without the rule both stand for good; with it the one it should goes first, then the other,
+    their footprints never touching."""
+    cavs, first = MUTUAL[case]
+    stuck, _ = drive_together(campus, OnboardPlanner(campus, DT, AutowareParams(break_deadlocks=False)), cavs, [],
+                              12.0)
+    assert all(t[-1] - t[0] < 0.1 for t in stuck.values())
+    trace, closest = drive_together(campus, planner_for(campus), cavs, [], 12.0)
+    assert all(t[-1] - t[0] > 20.0 for t in trace.values())  # both through the junction
+    starts = {vid: int(np.argmax(t > t[0] + 0.5)) for vid, t in trace.items()}
+    assert starts[first] == min(starts.values()) and len(set(starts.values())) == 2
+    assert closest > 0.05
+
+
+def test_a_cav_goes_first_past_a_car_that_yields_to_it(campus):
+    """A side-road car (an HDV, frozen: a SUMO driver waiting for the CAV it yields to) stands in the
+    junction with its nose in the corridor of the main road's CAV: the CAV, with the right of way and
+    room at deadlock_margin_m, goes first (after ``deadlock_wait_s``); without the rule it stands."""
+    planner = planner_for(campus)
+    side = on_path(campus, planner, "side", "n_s", "n_in_1", 100.25, cav=False)
+    cav = {"cav": ("e_w", "e_in_1", 97.75)}
+    trace, closest = drive_together(campus, planner, cav, [side], 12.0)
+    assert trace["cav"][-1] > 130.0 and closest > 0.05
+    start = int(np.argmax(trace["cav"] > 97.75 + 0.1)) * DT
+    assert start >= planner.params.deadlock_wait_s
+    stuck, _ = drive_together(campus, OnboardPlanner(campus, DT, AutowareParams(break_deadlocks=False)), cav, [side],
+                              12.0)
+    assert stuck["cav"][-1] - 97.75 < 0.1
+
+
+def test_cavs_in_each_others_way_in_an_acute_crossing_are_broken_out(acute):
+    """Where the roads cross at 45 degrees the two through movements meet along a long, slanted stretch:
+    the main road's car and the side road's, both well into it, each stand with the nose in the other's
+    corridor. The main road's car has the right of way but no room past the other's nose: the side
+    road's car goes first, then the main road's; without the rule both stand."""
+    cavs = {"main": ("w_e", "w_in_1", 201.45), "side": ("n_s", "n_in_1", 147.45)}
+    stuck, _ = drive_together(acute, OnboardPlanner(acute, DT, AutowareParams(break_deadlocks=False)), cavs, [], 12.0)
+    assert all(t[-1] - t[0] < 0.1 for t in stuck.values())
+    trace, closest = drive_together(acute, planner_for(acute), cavs, [], 12.0)
+    assert all(t[-1] - t[0] > 20.0 for t in trace.values())
+    starts = {vid: int(np.argmax(t > t[0] + 0.5)) for vid, t in trace.items()}
+    assert starts["side"] < starts["main"] and closest > 0.05
+
+
+def test_moves_in_ahead_of_a_standing_follower_once_it_has_waited():
+    """Hyogo: the CAV stands at its waiting point on the acceleration lane; in the main lane a car stands
+    half a metre behind its rear (a SUMO driver leaving it room, or a queue). A standing car does not
+    close in: after ``deadlock_wait_s`` the CAV starts its change ahead of it. Without the rule
+    (MOBIL's criterion alone: the follower "would brake" at a 0.5 m gap) each waits for the other."""
+    site = load_site("hyogo")
+    route = site.route("ramp")
+    end = site.net.getLane("accel_1").getLength()
+    pos = end - AutowareParams().lc_end_margin_m - 0.2
+    ego = vehicle(site, "ego", "accel_1", pos, 0.0, cav=True)
+    follower = vehicle(site, "car", "accel_2", pos - 4.5 - 0.5, 0.0)
+    for flag, changes in ((True, True), (False, False)):
+        planner = OnboardPlanner(site, DT, AutowareParams(break_deadlocks=flag))
+        cmds = [planner.plan("ego", users([ego, follower], t), users([follower], t), route)
+                for t in np.arange(0.0, 3.0, 0.1)]
+        assert all(c.lane_change == 0 for c in cmds[:15])  # it waits deadlock_wait_s first
+        assert (cmds[-1].lane_change == +1 and cmds[-1].accel_mps2 > 0.0) == changes

@@ -3,6 +3,7 @@ and a short libsumo run where two CAVs on crossing paths would otherwise collide
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import subprocess
 from pathlib import Path
@@ -18,7 +19,7 @@ from v2i2v.controllers.kinematics import (
 )
 from v2i2v.sim.simulation import Simulation, SimulationConfig, sumo_binary
 from v2i2v.sites.conflicts import conflict_map
-from v2i2v.sites.site import RSUConfig, Route, Site, SiteConfig
+from v2i2v.sites.site import Building, RSUConfig, Route, Site, SiteConfig, load_site
 from v2i2v.world import SIGNAL_LEFT, SIGNAL_RIGHT, Kind, RoadUsers
 
 DT = 0.05
@@ -96,10 +97,11 @@ def snapshot(site: Site, rows: list[dict], time_s: float = 0.0) -> RoadUsers:
     )
 
 
-def drive(site: Site, ctrl: FCFSController, cavs: dict[str, dict], others: list[dict], seconds: float):
+def drive(site: Site, ctrl: FCFSController, cavs: dict[str, dict], others, seconds: float):
     """Drive ``cavs`` (id -> dict(route, lane, pos, speed)) along their routes with the
-    controller's commands, point-mass kinematics, ``others`` frozen. Returns each CAV's
-    trace of (time, path distance of the front, speed, accel)."""
+    controller's commands, point-mass kinematics, ``others`` frozen (a list of rows) or
+    scripted (a function of time returning the rows). Returns each CAV's trace of
+    (time, path distance of the front, speed, accel)."""
     cm = conflict_map(site)
     state = {}
     for vid, c in cavs.items():
@@ -113,7 +115,7 @@ def drive(site: Site, ctrl: FCFSController, cavs: dict[str, dict], others: list[
             p = st["path"]
             j = max(k for k, start in enumerate(p.starts) if start <= st["s"] + 1e-9)
             rows.append(dict(id=vid, lane=p.lanes[j], pos=(st["s"] - p.starts[j]) / p.scales[j], speed=st["v"]))
-        view = snapshot(site, rows + others, time_s=t)
+        view = snapshot(site, rows + (others(t) if callable(others) else others), time_s=t)
         cmds = ctrl.act(view, list(cavs))
         for vid, st in state.items():
             a = cmds[vid].accel_mps2
@@ -220,9 +222,9 @@ def test_walking_pedestrian_is_let_through(site):
     assert cmd["a"].accel_mps2 < 0.0
 
 
-def act_for_cav_from_south(site: Site, *others: dict) -> tuple[FCFSController, dict]:
+def act_for_cav_from_south(site: Site, *others: dict, config: FCFSConfig | None = None) -> tuple[FCFSController, dict]:
     """One decision for CAV "a", 30 m before the south stop line at 10 m/s going north, among ``others``."""
-    ctrl = controller(site)
+    ctrl = controller(site, config)
     ctrl.ctx.cav_routes = {"a": site.route("sn")}
     rows = [dict(id="a", lane="SC_1", pos=to_stop_line(site, "SC_1", 30.0), speed=10.0), *others]
     return ctrl, ctrl.act(snapshot(site, rows), ["a"])
@@ -246,13 +248,58 @@ def test_hdv_keeps_priority(site):
 ])
 def test_an_hdv_turn_signal_narrows_the_movements_it_may_make(site, signal, metres, waits):
     """Left-hand traffic: an HDV from the north turning right (to the west) crosses the path of a
-    CAV from the south going north; going straight or turning left it does not."""
+    CAV from the south going north; going straight or turning left it does not. (The right turn
+    yields to the CAV going straight by the junction's rules: right of way is left out here.)"""
     hdv = dict(id="h", lane="NC_1", pos=to_stop_line(site, "NC_1", metres), speed=min(metres / 2.0, 13.0), cav=False)
     if signal is not None:
         hdv["signal"] = signal
-    ctrl, _ = act_for_cav_from_south(site, hdv)
+    ctrl, _ = act_for_cav_from_south(site, hdv, config=FCFSConfig(hdv_right_of_way=False))
     earliest = travel_time(30.0, 10.0, site.config.cav.accel_mps2, 13.89)
     assert (ctrl.slots["a"] > earliest + 0.5) == waits, (ctrl.slots["a"], earliest)
+
+
+@pytest.mark.parametrize("metres, right_of_way, waits", [
+    (20.0, True, False),  # far enough to stop for the CAV: it yields
+    (20.0, False, True),  # the same HDV, every HDV keeping priority: the CAV waits
+    (9.0, True, True),  # too close to stop comfortably (after its reaction time): it goes, the CAV waits
+])
+def test_an_hdv_that_must_yield_and_can_stop_does_not_hold_the_area(site, metres, right_of_way, waits):
+    """The HDV comes from the minor road (south) at 8 m/s, the CAV on the major road (west to
+    east): by the junction's response matrix every movement from the south yields to it."""
+    ctrl = controller(site, FCFSConfig(hdv_right_of_way=right_of_way))
+    ctrl.ctx.cav_routes = {"a": site.route("we")}
+    rows = [dict(id="a", lane="WC_1", pos=to_stop_line(site, "WC_1", 20.0), speed=10.0),
+            dict(id="h", lane="SC_1", pos=to_stop_line(site, "SC_1", metres), speed=8.0, cav=False)]
+    cmd = ctrl.act(snapshot(site, rows), ["a"])
+    earliest = travel_time(20.0, 10.0, site.config.cav.accel_mps2, 13.89)
+    assert (ctrl.slots["a"] > earliest + 0.5) == waits, (ctrl.slots["a"], earliest)
+    assert (cmd["a"].accel_mps2 < 0.0) == waits
+
+
+def test_an_hdv_that_cannot_see_the_cav_keeps_priority(site):
+    """A building in the south-west corner hides the CAV from the west from the HDV from the
+    south (the twin hides it from SUMO's driver too): the HDV will not yield to what it cannot see."""
+    corner = Building("corner", [(60.0, 60.0), (93.0, 60.0), (93.0, 93.0), (60.0, 93.0)])
+    walled = dataclasses.replace(site, config=dataclasses.replace(site.config, buildings=[corner]))
+    ctrl = controller(walled)
+    ctrl.ctx.cav_routes = {"a": site.route("we")}
+    rows = [dict(id="a", lane="WC_1", pos=to_stop_line(site, "WC_1", 20.0), speed=10.0),
+            dict(id="h", lane="SC_1", pos=to_stop_line(site, "SC_1", 20.0), speed=8.0, cav=False)]
+    ctrl.act(snapshot(site, rows), ["a"])
+    assert ctrl.slots["a"] > travel_time(20.0, 10.0, site.config.cav.accel_mps2, 13.89) + 0.5
+
+
+def test_an_hdv_on_a_minor_green_yields_and_on_a_major_green_keeps_priority(site):
+    """At a signal, the response matrix applies to a minor green ("g") only: the CAV has a green,
+    the HDV of the test above (20 m out, able to stop) a minor or a major one."""
+    earliest = travel_time(20.0, 10.0, site.config.cav.accel_mps2, 13.89)
+    for state, waits in [("g", False), ("G", True)]:
+        ctrl = controller(site, signal_state=lambda lane, state=state: "G" if lane == ":C_10_0" else state)
+        ctrl.ctx.cav_routes = {"a": site.route("we")}
+        rows = [dict(id="a", lane="WC_1", pos=to_stop_line(site, "WC_1", 20.0), speed=10.0),
+                dict(id="h", lane="SC_1", pos=to_stop_line(site, "SC_1", 20.0), speed=8.0, cav=False)]
+        ctrl.act(snapshot(site, rows), ["a"])
+        assert (ctrl.slots["a"] > earliest + 0.5) == waits, (state, ctrl.slots["a"], earliest)
 
 
 def test_standing_hdv_before_the_junction_does_not_block(site):
@@ -269,6 +316,129 @@ def test_red_light_stops_the_cav_at_the_stop_line(site):
     stop_line = conflict_map(site).path(ROUTES["sn"], "SC_1").entries[0][0]
     assert trace[:, 1].max() < stop_line
     assert stop_line - trace[-1, 1] < 3.0 and trace[-1, 2] < 0.05
+
+
+def on_path(site: Site, route: str, lane: str, s: float) -> tuple[str, float]:
+    """(lane, lane position) of path distance ``s`` [m] along ``route`` from the start of ``lane``."""
+    p = conflict_map(site).path(ROUTES[route], lane)
+    j = max(k for k, start in enumerate(p.starts) if start <= s + 1e-9)
+    return p.lanes[j], (s - p.starts[j]) / p.scales[j]
+
+
+def occupancy_of(site: Site, trace: np.ndarray, route: str, lane: str, area: int, length: float = 4.5):
+    """(first, last) time the CAV of ``trace`` has its body in ``area`` (None if never)."""
+    s_in, s_out = next((a, b) for k, a, b in conflict_map(site).path(ROUTES[route], lane).areas if k == area)
+    inside = trace[(trace[:, 1] > s_in) & (trace[:, 1] - length < s_out), 0]
+    return (inside.min(), inside.max()) if len(inside) else None
+
+
+def _freed_first_comer(site: Site, keep: bool):
+    """CAV "a" came first but waits at its stop line for a pedestrian on its crosswalk; "b" takes
+    the crossing area they share in the meantime and then stands in it, behind an HDV that stops
+    just past the junction, until the HDV drives off at 13 s. The pedestrian leaves at 8 s.
+    Returns (a's, b's) (first, last) times in that area."""
+    ctrl = controller(site, FCFSConfig(keep_reservations=keep))
+    ctrl.ctx.cav_routes = {"a": site.route("sn"), "b": site.route("we")}
+    cm = conflict_map(site)
+    crossing = _crossing_over(site, "SC")
+    ped = dict(id="p", kind=Kind.PEDESTRIAN, cav=False, lane=crossing.lane, pos=crossing.length_m / 2, speed=0.0,
+               xy=crossing.start + crossing.direction * crossing.length_m / 2, heading=0.0)
+    a0 = dict(route="sn", lane="SC_1", pos=to_stop_line(site, "SC_1", 1.0), speed=0.0)
+    b0 = dict(route="we", lane="WC_1", pos=to_stop_line(site, "WC_1", 40.0), speed=10.0)
+    ctrl.act(snapshot(site, [dict(id="a", lane=a0["lane"], pos=a0["pos"], speed=0.0), ped], -0.1), ["a"])
+    s_b = cm.path(ROUTES["we"], "WC_1").front_s(b0["pos"])
+
+    def others(t: float) -> list[dict]:
+        # the HDV 14 m ahead of "b" at 10 m/s brakes at 3 m/s^2 to stand with its front 110 m along
+        # b's path (3 m past the junction), then drives off at 13 s
+        s_stop, v0, decel = 110.0, 10.0, 3.0
+        t_brake = (s_stop - v0 ** 2 / (2 * decel) - (s_b + 14.0)) / v0
+        if t < t_brake:
+            s, v = s_b + 14.0 + v0 * t, v0
+        elif t < 13.0:
+            v = max(0.0, v0 - decel * (t - t_brake))
+            s = s_stop - v ** 2 / (2 * decel)
+        else:
+            s, v = s_stop + (t - 13.0) ** 2, 2.0 * (t - 13.0)
+        lane, pos = on_path(site, "we", "WC_1", s)
+        return [dict(id="h", lane=lane, pos=pos, speed=v, cav=False)] + ([ped] if t < 8.0 else [])
+
+    trace = drive(site, ctrl, {"a": a0, "b": b0}, others, 20.0)
+    shared = next(k for k, _, _ in cm.path(ROUTES["sn"], "SC_1").areas if cm.areas[k].id == ":C_1_0|:C_10_0")
+    return (occupancy_of(site, trace["a"], "sn", "SC_1", shared), occupancy_of(site, trace["b"], "we", "WC_1", shared))
+
+
+def test_a_kept_reservation_holds_when_the_first_come_cav_is_freed(site):
+    occ_a, occ_b = _freed_first_comer(site, keep=True)
+    assert occ_b is not None and occ_b[0] < 8.0  # "b" went first, while "a" waited
+    assert occ_a is not None and occ_a[0] > occ_b[1] + 0.9, (occ_a, occ_b)  # "a" after "b" left, a buffer later
+    # Rebuilding the plan every decision instead sends "a" into the area "b" stands in.
+    occ_a, occ_b = _freed_first_comer(site, keep=False)
+    assert occ_a is not None and occ_a[0] <= occ_b[1] and occ_b[0] <= occ_a[1], (occ_a, occ_b)
+
+
+def _at_the_merge(site: Site, hdv_s: float, hdv_speed: float, config: FCFSConfig, times=(0.0,)) -> FCFSController:
+    """CAV "a" (south to north) stands inside the junction 0.5 m before the area where its movement
+    merges with the right turn from the east; an HDV on that turn has its front ``hdv_s`` [m] along
+    the turn's path from the east arm. One decision at each of ``times``."""
+    ctrl = controller(site, config)
+    ctrl.ctx.cav_routes = {"a": site.route("sn")}
+    cm = conflict_map(site)
+    merge = next(k for k, a in enumerate(cm.areas) if a.id == ":C_5_0|:C_1_0")
+    s_a = next(a for k, a, _ in cm.path(ROUTES["sn"], "SC_1").areas if k == merge) - 0.5
+    a_lane, a_pos = on_path(site, "sn", "SC_1", s_a)
+    h_lane, h_pos = on_path(site, "en", "EC_1", hdv_s)
+    rows = [dict(id="a", lane=a_lane, pos=a_pos, speed=0.0),
+            dict(id="h", lane=h_lane, pos=h_pos, speed=hdv_speed, cav=False)]
+    for t in times:
+        ctrl.act(snapshot(site, rows, t), ["a"])
+    return ctrl
+
+
+def _waits(ctrl: FCFSController, now: float = 0.0) -> bool:
+    """Whether CAV "a", standing 0.5 m before its next area, has a slot later than it could be there."""
+    return ctrl.slots["a"] - now > travel_time(0.5, 0.0, 2.6, 13.89) + 0.5
+
+
+@pytest.mark.parametrize("hdv_s, follow_m, waits", [
+    (97.5, 1.0, False),  # 2 m further from the merge's end than the CAV, at 1 m/s: it follows the CAV
+    (97.5, math.inf, True),  # the same HDV, the rule off: the CAV waits for it
+    (100.5, 1.0, True),  # nearer the merge's end than the CAV: it goes first
+])
+def test_a_vehicle_merging_behind_the_cav_does_not_hold_the_merge(site, hdv_s, follow_m, waits):
+    ctrl = _at_the_merge(site, hdv_s, 1.0, FCFSConfig(merge_follow_m=follow_m, hdv_right_of_way=False))
+    assert _waits(ctrl) == waits, ctrl.slots["a"]
+
+
+def test_a_cav_standing_in_the_junction_stops_waiting_for_a_standing_hdv_off_its_way(site):
+    """The HDV stands with its front just inside the merge area, its body still off the CAV's
+    movement, and nearer the merge's end than the CAV: the two wait for each other. After
+    ``deadlock_s`` standing the CAV goes; without the breaker it waits on."""
+    times = [round(0.1 * i, 1) for i in range(36)]
+    ctrl = _at_the_merge(site, 100.27, 0.0, FCFSConfig(hdv_right_of_way=False), times[:2])
+    assert _waits(ctrl, times[1])
+    ctrl = _at_the_merge(site, 100.27, 0.0, FCFSConfig(hdv_right_of_way=False), times)
+    assert not _waits(ctrl, times[-1])
+    ctrl = _at_the_merge(site, 100.27, 0.0, FCFSConfig(hdv_right_of_way=False, deadlock_s=math.inf), times)
+    assert _waits(ctrl, times[-1])
+
+
+@pytest.mark.parametrize("keep", [True, False])
+def test_a_cav_past_its_last_area_entry_still_holds_the_area_it_stands_in(site, keep):
+    """CAV "b" (east to north) stands in the merge with its front past the start of its last area;
+    CAV "a" (south to north, come first, kept: inside the junction) stands before that merge. "b"
+    is planned first and "a" waits; rebuilt plans put "a" first, blind to "b"."""
+    ctrl = controller(site, FCFSConfig(keep_reservations=keep))
+    ctrl.ctx.cav_routes = {"a": site.route("sn"), "b": site.route("en")}
+    cm = conflict_map(site)
+    merge = next(k for k, a in enumerate(cm.areas) if a.id == ":C_5_0|:C_1_0")
+    a_lane, a_pos = on_path(site, "sn", "SC_1", next(a for k, a, _ in cm.path(ROUTES["sn"], "SC_1").areas
+                                                      if k == merge) - 0.5)
+    b_lane, b_pos = on_path(site, "en", "EC_1", max(a for _, a, _ in cm.path(ROUTES["en"], "EC_1").areas) + 0.5)
+    rows = [dict(id="a", lane=a_lane, pos=a_pos, speed=0.0), dict(id="b", lane=b_lane, pos=b_pos, speed=0.0)]
+    ctrl.act(snapshot(site, rows[:1], 0.0), ["a"])
+    ctrl.act(snapshot(site, rows, 0.1), ["a", "b"])
+    assert _waits(ctrl, 0.1) == keep, ctrl.slots["a"]
 
 
 def test_reservations_are_released_when_a_cav_leaves_control(site):
@@ -387,6 +557,26 @@ def test_sumo_crossing_pair_collides_without_and_passes_with_the_controller(site
     collisions, arrived = _run_pair(site, tmp_path, use_controller=True)
     assert collisions == []
     assert arrived == {"a", "b"}
+
+
+def test_a_signalised_crosswalk_reads_its_signal():
+    """fukuoka's crosswalks are signalised: their links (walking area -> crossing, no internal lane)
+    are keyed by the crossing lane, so a controller reads red and green on them."""
+    site = load_site("fukuoka")
+    crossings = [m.id for m in conflict_map(site).movements.values() if m.is_crossing]
+    assert crossings
+    seen = {c: set() for c in crossings}
+    with Simulation(SimulationConfig(step_length_s=DT)) as sim:
+        sim.start(site.net_file)
+        ctx = ControlContext(site=site, step_length_s=DT, signal_links=sim.signal_links())
+        for _ in range(int(90.0 / DT)):  # one signal cycle
+            ctx.signals = sim.signal_states()
+            for c in crossings:
+                seen[c].add(ctx.signal_state(c))
+            sim.step()
+    for c, states in seen.items():
+        assert "O" not in states, f"crosswalk {c} reads as unsignalised"
+        assert "r" in states and states & {"g", "G"}, (c, states)
 
 
 # -- lane changes --------------------------------------------------------------------------------

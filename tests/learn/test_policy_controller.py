@@ -1,10 +1,13 @@
 """The ``policy`` controller: a tiny checkpoint made here drives campus through the real CLI,
-with its decision latency in summary.json; wrong checkpoints are clear errors."""
+with its decision latency in summary.json; wrong checkpoints are clear errors; without a
+checkpoint, ``simulate`` and ``evaluate`` run the shipped policy (here pointed at the tiny one),
+and a missing shipped policy is a clear error."""
 
 from __future__ import annotations
 
 import dataclasses
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,6 +15,7 @@ import torch
 from synthetic_data import synthetic
 from typer.testing import CliRunner
 
+import v2i2v.policies as policies
 from v2i2v.cli import app
 from v2i2v.codec import Codec
 from v2i2v.controllers import make_controller
@@ -124,5 +128,36 @@ def test_missing_and_mismatched_checkpoints_are_one_line_cli_errors(checkpoint, 
     result = runner.invoke(app, ["simulate", "--site", "campus", "--controller", "rsu-fcfs", "--policy",
                                  str(checkpoint), "--passages", "1", "--out", str(tmp_path / "r")])
     assert result.exit_code == 2 and "--policy is the checkpoint of --controller policy" in result.output
-    with pytest.raises(ValueError, match="needs a checkpoint"):
-        make_controller("policy").reset(None)
+
+
+def test_without_a_checkpoint_simulate_and_evaluate_run_the_shipped_policy(checkpoint, tmp_path, monkeypatch):
+    monkeypatch.setattr(policies, "DEFAULT_POLICY", Path(checkpoint))
+    assert policies.default_policy() == Path(checkpoint)
+    assert make_controller("policy").checkpoint.path == Path(checkpoint)
+    runner = CliRunner()
+    out = tmp_path / "run"
+    result = runner.invoke(app, ["simulate", "--site", "campus", "--controller", "policy", "--passages", "1",
+                                 "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert json.loads((out / "summary.json").read_text())["controller_stats"]["checkpoint"] == str(checkpoint)
+    assert f"checkpoint: {checkpoint}" in (out / "config.yaml").read_text()  # the run names what it ran
+    # evaluate's jobs run in spawned processes: the parent names the checkpoint in each job's config
+    result = runner.invoke(app, ["evaluate", "--sites", "campus", "--controllers", "policy", "--passages", "1",
+                                 "--workers", "1", "--out", str(tmp_path / "eval")])
+    assert result.exit_code == 0, result.output
+    [summary] = (tmp_path / "eval").glob("campus/policy/*/seed0/summary.json")
+    assert json.loads(summary.read_text())["controller_stats"]["checkpoint"] == str(checkpoint)
+
+
+def test_a_missing_shipped_policy_is_a_clear_error(tmp_path, monkeypatch):
+    missing = tmp_path / "default.pt"
+    monkeypatch.setattr(policies, "DEFAULT_POLICY", missing)
+    with pytest.raises(policies.MissingPolicyError, match="v2i2v train online"):
+        make_controller("policy")
+    runner = CliRunner()
+    for args in (["simulate", "--site", "campus", "--controller", "policy", "--out", str(tmp_path / "r")],
+                 ["evaluate", "--sites", "campus", "--controllers", "policy", "--out", str(tmp_path / "e")]):
+        result = runner.invoke(app, [*args, "--passages", "1"])
+        assert result.exit_code == 2, result.output
+        assert f"the shipped policy {missing} is missing" in result.output and "v2i2v train online" in result.output
+    assert not (tmp_path / "r").exists()

@@ -155,3 +155,21 @@ def test_turning_hdvs_show_their_turn_signal_near_the_stop_line():
     finally:
         cosim.close()
     assert checked["r"] > 50 and checked["l"] > 50 and checked["s"] > 50, checked
+
+
+def test_a_scripted_repetition_that_runs_out_of_time_is_taken_out_cleanly(tmp_path):
+    """A repetition shorter than the CAVs' trip: its vehicles are removed while driving, and the
+    next step must not command them (it raised TraCIException 'Vehicle ... is not known')."""
+    import shutil
+
+    import yaml
+
+    site = tmp_path / "campus"
+    shutil.copytree("networks/campus", site)
+    spec = yaml.safe_load((site / "site.yaml").read_text())
+    spec["scenarios"]["crossing"]["duration_s"] = 12.0  # the CAVs reach the junction after ~16 s
+    (site / "site.yaml").write_text(yaml.safe_dump(spec, sort_keys=False))
+    result = CoSimulation(RunConfig(site=str(site), controller="autoware", scenario="crossing", passages=1,
+                                    seed=0, max_sim_time_s=40.0)).run()
+    assert result.passages == []
+    assert result.summary["aborted_passages"] >= 4  # two CAVs in each of at least two repetitions

@@ -6,8 +6,10 @@ LiDAR's, or those plus the RSU's broadcast for ``coop-perception``) and knows
 only its own route. Each decision it takes the most restrictive of
 
 - IDM car-following on the perceived leader on its path (its route's lanes ahead,
-  internal lanes included), a virtual standing obstacle at each point it must
-  stop at, and a gentle slowdown for a lower speed limit ahead;
+  internal lanes included, or any vehicle whose footprint lies in its corridor
+  ahead: a car waiting turned in the junction, one crossing just in front), a
+  virtual standing obstacle at each point it must stop at, and a gentle slowdown
+  for a lower speed limit ahead;
 - gap acceptance at every conflict area of its path against each perceived
   vehicle whose possible paths (all connections of its lane: the CAV does not
   know other routes) share it: arrival and exit predicted at constant speed, the
@@ -24,8 +26,18 @@ only its own route. Each decision it takes the most restrictive of
   signs (tokushima's minor road);
 - mandatory lane changes where its lane has no connection onward (hyogo's
   acceleration lane, fukuoka's lane drop), made when the target lane's perceived
-  gaps are safe (MOBIL's safety criterion), with a stop before the lane's end
-  while they are not.
+  gaps are safe (MOBIL's safety criterion; a standing follower does not close in,
+  so once it has waited it moves in ahead of one), with a stop before the lane's
+  end while they are not.
+
+A deadlock rule breaks a cycle of standing vehicles that each wait for the next
+(two CAVs each with its nose in the other's corridor; a CAV waiting for a car that
+stands because it yields to the CAV): once every CAV of the cycle has stood
+``deadlock_wait_s``, one that has room past the others goes first, creeping: the
+one whose movement has the right of way over that of the member it waits for,
+else the one waiting longest, else the smallest id. The planner serves every CAV,
+so each CAV's wait (whom it stands for) is known to the others; a vehicle it does
+not drive (an HDV) is taken to wait for a CAV whose movement it yields to.
 
 SUMO's own checks are off for these CAVs (speed mode 32, lane-change mode 0), so
 a foe the planner does not see is a foe it can hit.
@@ -38,7 +50,7 @@ Manual's for right-hand traffic with left and right swapped.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable, Sequence
 
 import numpy as np
@@ -48,7 +60,7 @@ from v2i2v.controllers.base import Command, Controller
 from v2i2v.controllers.kinematics import IDMParams, stopping_distance, travel_time
 from v2i2v.sites.conflicts import ConflictMap, LanePath, conflict_map
 from v2i2v.sites.site import Route, Site
-from v2i2v.world import Kind, RoadUsers
+from v2i2v.world import Kind, RoadUsers, footprints
 
 ONBOARD_SPEED_MODE = 32
 """SUMO speed mode of a CAV its onboard planner drives: every safety check off."""
@@ -158,12 +170,25 @@ class AutowareParams:
     lc_end_margin_m: float = 12.0  # it waits this far before the end of a lane it must leave (room to roll) [m]
     lc_lookback_m: float = 80.0  # followers in the target lane are looked for this far back [m]
     lc_duration_s: float = 3.5  # a lane change takes this long (3.25 m at 1 m/s lateral, or 0.3 times the speed) [s]
+    lc_standing_gap_m: float = 0.3  # bumper gap to a standing follower it moves in ahead of, having waited [m]
     # leaders off the path's lanes (a car half in its lane, one on a diverging internal lane)
     overlap_margin_m: float = 0.3  # lateral clearance it keeps to a vehicle beside its corridor [m]
     # extra standstill room left to a car changing into its lane ahead, so that it can finish the
     # change (SUMO's drivers want at least their follower's minGap behind them) [m]
     merge_room_m: float = 1.0
     aligned_rad: float = 0.785  # a vehicle heading within this of the path is a leader, not a crossing foe [rad]
+    # vehicles off its path's lanes whose footprints lie in its corridor ahead (a car waiting turned in
+    # the junction, one crossing just ahead) are obstacles it stops behind (False: only cars aligned
+    # with its path are, by their centres)
+    footprint_obstacles: bool = True
+    footprint_speed_mps: float = 2.0  # ... if slower than this, or still in the corridor when it gets there [m/s]
+    # deadlocks: a cycle of standing vehicles each waiting for the next (two CAVs each in the other's
+    # way, a CAV waiting for a car that yields to it) is broken by one of them going first
+    break_deadlocks: bool = True  # apply the rule (False: they stand until something else moves)
+    deadlock_wait_s: float = 2.0  # it looks for a cycle once it has stood this long for vehicles [s]
+    deadlock_members: int = 4  # longest cycle looked for [vehicles]
+    deadlock_reach_m: float = 5.0  # a standing leader closer than this holds it (is waited for) [m]
+    deadlock_margin_m: float = 0.1  # lateral clearance it keeps to the footprints of the cycle it breaks [m]
 
 
 @dataclass
@@ -173,6 +198,28 @@ class _Memory:
     stop_signs: dict[str, float] = field(default_factory=dict)  # stop-sign entry -> time it stood there [s]
     wait_since: float | None = None  # when it came to a stop for a vehicle conflict [s]
     lc_target: str | None = None  # the lane it is changing to
+    lc_wait_since: float | None = None  # when it came to stand waiting to change lanes [s]
+    breaking: frozenset[str] = frozenset()  # the vehicles of the wait cycle it goes first through
+
+    def copy(self) -> "_Memory":
+        """A copy to try a decision on."""
+        return _Memory(dict(self.stop_signs), self.wait_since, self.lc_target, self.lc_wait_since, self.breaking)
+
+
+_WAIT_FRESH_S = 0.5  # a recorded wait older than this is out of date (its CAV left or moved) [s]
+
+
+@dataclass(frozen=True)
+class _Wait:
+    """A standing CAV's wait, as its planner recorded it for the others' deadlock checks."""
+
+    on: frozenset[str]  # ids of the vehicles it stands for
+    since: float  # when it came to stand for vehicles [s]
+    at: float  # when it was recorded [s]
+    movement: str  # the movement it is on or enters next ("" none)
+    # whether it could go past the standing members of its wait cycle (``deadlock_margin_m`` from their
+    # footprints) with nothing else holding it (None: not known yet)
+    free: bool | None = None
 
 
 @dataclass(frozen=True)
@@ -185,6 +232,7 @@ class _Shared:
     foe_in: float  # along the foe's path [m]
     foe_out: float
     ego_yields: bool  # the junction's right of way makes the ego's movement yield to the foe's
+    foe_yields: bool  # ... the foe's movement yield to the ego's
     ego_movement: str  # first internal lane of the ego's movement
     foe_movement: str
     ego_entry: float  # stop line of the ego's movement along its path (-inf if it starts inside) [m]
@@ -227,6 +275,8 @@ class _Scene:
     lane: tuple[str, ...]
     occupancy: dict[str, list[tuple[float, int]]]  # lane -> (front's lane position [m], row) of each vehicle
     peds: list[int]  # rows of pedestrians
+    ids: tuple[str, ...]
+    row: dict[str, int]  # id -> row, the ego left out
 
 
 @dataclass(frozen=True)
@@ -240,6 +290,20 @@ class _EgoPath:
     lane_change: tuple[str, int, float] | None  # (target lane, direction, end of the current lane [m])
     line: _PathLine
     edge: str  # edge of the first lane
+
+
+@dataclass(frozen=True)
+class _Ego:
+    """The ego at one decision."""
+
+    ego: _EgoPath
+    s_f: float  # its front along the path [m]
+    v: float  # [m/s]
+    length: float  # [m]
+    width: float  # [m]
+    lane_pos: float  # its front's SUMO lane position [m]
+    # the middle of its front bumper [m] (on its path, where the centre may lie behind the path's start)
+    front_xy: tuple[float, float]
 
 
 class OnboardPlanner:
@@ -260,6 +324,7 @@ class OnboardPlanner:
         self.v_cap = cav.max_speed_mps
         self.map: ConflictMap = conflict_map(site)
         self._memory: dict[str, _Memory] = {}
+        self._waits: dict[str, _Wait] = {}  # standing CAVs' waits for vehicles, by id
         self._ego_paths: dict[tuple[str, str], _EgoPath | None] = {}
         self._foes: dict[tuple[int, str], tuple[tuple[LanePath, tuple[_Shared, ...]], ...]] = {}
         self._upstream: dict[str, tuple[tuple[str, float], ...]] = {}
@@ -373,7 +438,8 @@ class OnboardPlanner:
             if ego_mv == foe_mv:  # the same movement: car-following, not a conflict
                 continue
             f_in, f_out = foe_span[k]
-            out.append(_Shared(k, e_in, e_out, f_in, f_out, self._yields(ego_mv, foe_mv), ego_mv, foe_mv,
+            out.append(_Shared(k, e_in, e_out, f_in, f_out, self._yields(ego_mv, foe_mv),
+                               self._yields(foe_mv, ego_mv), ego_mv, foe_mv,
                                ego_entries.get(ego_mv, -math.inf), foe_entries.get(foe_mv, -math.inf)))
         return tuple(out)
 
@@ -403,6 +469,7 @@ class OnboardPlanner:
     def forget(self, vid: str) -> None:
         """Drop a CAV's memory (it left the network, or someone else drives it now)."""
         self._memory.pop(vid, None)
+        self._waits.pop(vid, None)
 
     def _signal(self, lane: str, now: float) -> str:
         if self.signal_state is None:
@@ -438,32 +505,147 @@ class OnboardPlanner:
             gap, v_lead = self._lane_leader(scene, lane, lane_pos)
             a = _idm(v, self.v_cap, gap, v - v_lead, idm)
             return Command(float(min(self.a_max, max(-self.b_emergency, a))))
-        path = ego.path
-        s_f = path.front_s(lane_pos)
-        v0 = min(self.v_cap, path.speeds[0])
+        state = _Ego(ego, ego.path.front_s(lane_pos), v, length, float(truth.width[i]), lane_pos,
+                     (float(truth.xy[i, 0] + math.cos(truth.heading[i]) * length / 2.0),
+                      float(truth.xy[i, 1] + math.sin(truth.heading[i]) * length / 2.0)))
+        # Standing members of the wait cycle it is breaking: it goes on past them while they block it.
+        breaking = frozenset(x for x in mem.breaking
+                             if x in scene.row and scene.speed[scene.row[x]] < _STANDSTILL_MPS)
+        if breaking:
+            trial = mem.copy()
+            a, lc, blockers = self._decide(state, scene, now, trial)
+            if blockers & breaking:
+                a, lc, _ = self._decide(state, scene, now, mem, relax=breaking)
+                return Command(float(min(self.a_max, max(-self.b_emergency, a))), lc)
+            self._memory[ego_id] = mem = trial  # they no longer hold it: the cycle is broken
+        mem.breaking = frozenset()
+        a, lc, blockers = self._decide(state, scene, now, mem)
+        if v >= _STANDSTILL_MPS or not blockers:
+            self._waits.pop(ego_id, None)
+            return Command(float(min(self.a_max, max(-self.b_emergency, a))), lc)
+        # Standing for vehicles: recorded for the others' deadlock checks; in a cycle of waits, the
+        # member that should goes first.
+        old = self._waits.get(ego_id)
+        wait = self._waits[ego_id] = _Wait(frozenset(blockers), old.since if old is not None else now, now,
+                                           self._movement_ahead(ego, state.s_f, lane))
+        if p.break_deadlocks and now - wait.since >= p.deadlock_wait_s - 1e-9:
+            cycle = self._cycle(ego_id, state, scene, now)
+            if cycle is not None:
+                members = frozenset(x for x in cycle[1:] if x in blockers
+                                    and scene.speed[scene.row[x]] < _STANDSTILL_MPS)
+                _, _, held = self._decide(state, scene, now, mem.copy(), relax=members)
+                self._waits[ego_id] = replace(wait, free=not held)  # nothing would hold it past them
+                if self._mover(cycle, scene) == ego_id:
+                    mem.breaking = members
+                    a, lc, _ = self._decide(state, scene, now, mem, relax=members)
+        return Command(float(min(self.a_max, max(-self.b_emergency, a))), lc)
 
+    def _decide(self, st: _Ego, scene: _Scene, now: float, mem: _Memory,
+                relax: frozenset[str] = frozenset()) -> tuple[float, int, set[str]]:
+        """(acceleration [m/s^2], lane change, ids of the vehicles that hold it back) of one decision.
+
+        ``relax``: standing vehicles of a wait cycle it breaks (it has the right of way among them):
+        it does not wait for them at conflict areas, keeps only ``deadlock_margin_m`` to their
+        footprints instead of ``overlap_margin_m``, and creeps."""
+        p, idm = self.params, self.idm
+        ego, s_f, v, length = st.ego, st.s_f, st.v, st.length
+        path = ego.path
+        v0 = min(self.v_cap, path.speeds[0])
+        blockers: set[str] = set()
         a = _idm(v, v0, math.inf, 0.0, idm)
         a = min(a, self._speed_limits(path, s_f, v))
-        gap, v_lead = self._leader(ego, s_f, scene, (float(truth.xy[i, 0]), float(truth.xy[i, 1])),
-                                   float(truth.width[i]))
+        gap, v_lead, r_lead = self._leader(ego, s_f, v, scene, st.front_xy, st.width, relax)
         if gap < math.inf:
             a = min(a, _idm(v, v0, gap, v - v_lead, idm))
+            if v_lead < p.foe_standstill_mps and gap < p.deadlock_reach_m:
+                blockers.add(scene.ids[r_lead])
         stops: list[float] = []  # distances from the front at which it must stand [m]
-        self._stop_lines(ego, s_f, v, length, (gap, v_lead), now, mem, stops)
+        if self._stop_lines(ego, s_f, v, length, (gap, v_lead), now, mem, stops) and r_lead >= 0:
+            blockers.add(scene.ids[r_lead])  # a stuck leader past the junction
         lc = 0
         if ego.lane_change is not None:
-            lc, a_lc = self._lane_change(ego, s_f, v, length, v0, scene, lane_pos, mem)
+            lc, a_lc = self._lane_change(ego, s_f, v, length, v0, scene, st.lane_pos, now, mem)
             a = min(a, a_lc)
         else:
             mem.lc_target = None
         a = min(a, self._pedestrians(ego, s_f, v, length, v0, scene, now, stops))
-        a_conf, creep = self._conflicts(ego, s_f, v, length, v0, scene, now, mem, stops)
+        a_conf, creep = self._conflicts(ego, s_f, v, length, v0, scene, now, mem, stops, relax, blockers)
         a = min(a, a_conf)
         for d in stops:
             a = min(a, self._stop_accel(v, v0, d))
-        if creep:
+        if creep or relax:
             a = min(a, _idm(v, p.creep_speed_mps, math.inf, 0.0, idm))
-        return Command(float(min(self.a_max, max(-self.b_emergency, a))), lc)
+        return a, lc, blockers
+
+    # -- deadlocks ------------------------------------------------------------------------------
+
+    def _movement_ahead(self, ego: _EgoPath, s_f: float, lane: str) -> str:
+        """The movement it is on, or the next one its path enters ("" if none)."""
+        hit = self.map.movement_of(lane)
+        if hit is not None:
+            return hit[0].id
+        return next((mv for s_e, mv, _, _ in ego.entries if s_e > s_f), "")
+
+    def _waits_for(self, x: str, ego_id: str, st: _Ego, scene: _Scene, now: float) -> frozenset[str]:
+        """Whom vehicle ``x`` stands for: what its planner recorded (a CAV this planner drives), else,
+        for a standing vehicle it does not drive (an HDV), the ego where the junction's right of way
+        makes ``x``'s movement yield to the ego's and neither has left their shared area."""
+        w = self._waits.get(x)
+        if w is not None:
+            return w.on if now - w.at <= _WAIT_FRESH_S else frozenset()
+        r = scene.row.get(x)
+        if x in self._memory or r is None or scene.speed[r] >= _STANDSTILL_MPS:
+            return frozenset()  # moving, or a CAV of its own that is not waiting for a vehicle
+        lane = scene.lane[r]
+        if lane in st.ego.lanes:
+            return frozenset()  # ahead on its own lanes: a leader waits for others, not for the ego
+        pos = next((q for q, rr in scene.occupancy.get(lane, ()) if rr == r), 0.0)
+        for fp, shared in self._foe_paths(st.ego.path, lane):
+            s_foe = fp.front_s(pos)
+            for sh in shared:
+                ego_in = sh.ego_out - st.s_f + st.length > 0.0  # its rear not past the area yet
+                if sh.foe_yields and ego_in and sh.foe_out - s_foe + scene.length[r] > 0.0:
+                    return frozenset((ego_id,))
+        return frozenset()
+
+    def _cycle(self, ego_id: str, st: _Ego, scene: _Scene, now: float) -> list[str] | None:
+        """A cycle of waits through the ego, ego first (each member stands for the next, the last for
+        the ego), of at most ``deadlock_members`` members; None if there is none."""
+        limit = self.params.deadlock_members
+        stack: list[list[str]] = [[ego_id]]
+        while stack:
+            chain = stack.pop()
+            for x in sorted(self._waits_for(chain[-1], ego_id, st, scene, now)):
+                if x == ego_id:
+                    return chain
+                if x not in chain and len(chain) < limit:
+                    stack.append(chain + [x])
+        return None
+
+    def _mover(self, cycle: list[str], scene: _Scene) -> str | None:
+        """Who of a wait cycle's CAVs moves first, once each has stood ``deadlock_wait_s``: of those
+        that can (the others' footprints leave them room at ``deadlock_margin_m``), one whose
+        movement has the right of way over that of the member it waits for, then the one waiting
+        longest, then the smallest id (every CAV of the cycle finds the same one); None if none can."""
+        cavs = [k for k, c in enumerate(cycle) if c in self._waits]
+        if any(self._waits[cycle[k]].free is None for k in cavs):
+            return None
+
+        def key(k: int) -> tuple[bool, float, str]:
+            c, nxt = cycle[k], cycle[(k + 1) % len(cycle)]
+            mine, theirs = self._waits[c].movement, self._movement_of_id(nxt, scene)
+            return (not self._yields(theirs, mine) or self._yields(mine, theirs), self._waits[c].since, c)
+        able = [k for k in cavs if self._waits[cycle[k]].free]
+        return cycle[min(able, key=key)] if able else None
+
+    def _movement_of_id(self, x: str, scene: _Scene) -> str:
+        """The movement vehicle ``x`` is on or enters next, as far as the ego knows ("" unknown)."""
+        w = self._waits.get(x)
+        if w is not None:
+            return w.movement
+        r = scene.row.get(x)
+        hit = self.map.movement_of(scene.lane[r]) if r is not None else None
+        return hit[0].id if hit is not None else ""
 
     def _speed_limits(self, path: LanePath, s_f: float, v: float) -> float:
         """Braking for a slower lane ahead, once it needs ``speed_limit_decel_mps2``."""
@@ -486,14 +668,18 @@ class OnboardPlanner:
                 best, speed = pos - scene.length[r] - lane_pos, scene.speed[r]
         return best, speed
 
-    def _leader(self, ego: _EgoPath, s_f: float, scene: _Scene, ego_xy: tuple[float, float],
-                ego_width: float) -> tuple[float, float]:
-        """(bumper gap [m], speed along the path [m/s]) of the nearest perceived vehicle ahead on the
-        path: on its lanes, or off them with a heading along the path and a footprint within
+    def _leader(self, ego: _EgoPath, s_f: float, ego_v: float, scene: _Scene, ego_front: tuple[float, float],
+                ego_width: float, relax: frozenset[str] = frozenset()) -> tuple[float, float, int]:
+        """(bumper gap [m], speed along the path [m/s], row) of the nearest perceived vehicle ahead on
+        the path: on its lanes; or off them with a heading along the path and a footprint within
         ``overlap_margin_m`` of the ego's own corridor (a car changing into its lane, one on a
-        diverging internal lane just ahead); (inf, 0) if none."""
+        diverging internal lane just ahead); or off them at any heading with its footprint in that
+        corridor (a car waiting turned in the junction, one crossing just ahead; the gap is then to
+        the nearest point of the footprint in the corridor), if it is slower than
+        ``footprint_speed_mps`` or will not have cleared the corridor when the ego gets there.
+        (inf, 0, -1) if none. The vehicles in ``relax`` get ``deadlock_margin_m`` instead."""
         path, p = ego.path, self.params
-        best, speed = math.inf, 0.0
+        best, speed, row = math.inf, 0.0, -1
         occupancy = scene.occupancy
         for j, lane in enumerate(path.lanes):
             base = path.starts[j] - s_f
@@ -502,37 +688,68 @@ class OnboardPlanner:
             for pos, r in occupancy.get(lane, ()):
                 ahead = base + pos * path.scales[j]
                 if ahead > 0.0 and ahead - scene.length[r] < best:
-                    best, speed = ahead - scene.length[r], scene.speed[r]
+                    best, speed, row = ahead - scene.length[r], scene.speed[r], r
         # Off the path's lanes: vehicles beside it on its edge, or on internal lanes.
         rows = [r for lane, items in occupancy.items() if lane not in ego.lanes
                 and (lane[0] == ":" or lane.rpartition("_")[0] == ego.edge) for _, r in items]
         if not rows:
-            return best, speed
+            return best, speed, row
         line = ego.line
-        xy = np.array([(scene.x[r], scene.y[r]) for r in rows] + [ego_xy])  # (c + 1, 2), the ego last
-        rel = xy[:, None, :] - line.a[None]  # (c + 1, m, 2)
-        t = np.clip((rel * line.d[None]).sum(-1) / line.length ** 2, 0.0, 1.0)  # (c + 1, m)
-        off = rel - t[..., None] * line.d[None]
-        dist = np.hypot(off[..., 0], off[..., 1])
-        seg = dist.argmin(axis=1)  # (c + 1,)
-        c = np.arange(len(xy))
-        s_proj = line.s0[seg] + t[c, seg] * line.length[seg]
-        # signed lateral offset from the path's centreline, positive to its left [m]
-        lat = np.sign(line.d[seg, 0] * off[c, seg, 1] - line.d[seg, 1] * off[c, seg, 0]) * dist[c, seg]
+        xy = np.array([(scene.x[r], scene.y[r]) for r in rows] + [ego_front])  # (c + 1, 2), the ego last
+        s_proj, lat, seg = _project(line, xy)
         lat_ego = float(lat[-1])
+        bodies: list[tuple[int, float, float]] = []  # (row, heading off the path, lateral margin [m])
         for k, r in enumerate(rows):
             ahead = float(s_proj[k]) - s_f
-            if ahead <= 0.0:
-                continue
             turn = (scene.heading[r] - float(line.angle[seg[k]]) + math.pi) % (2 * math.pi) - math.pi
+            if ahead <= 0.0 and (abs(turn) <= p.aligned_rad or ahead < -scene.length[r] / 2.0):
+                continue  # beside or behind it
+            margin = p.deadlock_margin_m if relax and scene.ids[r] in relax else p.overlap_margin_m
+            if (p.footprint_obstacles and ahead - scene.length[r] / 2.0 < p.lookahead_m
+                    and abs(float(lat[k]) - lat_ego)
+                    <= math.hypot(scene.length[r], scene.width[r]) / 2.0 + ego_width / 2.0 + margin):
+                bodies.append((r, turn, margin))  # a corner of it may reach into the corridor
             if abs(turn) > p.aligned_rad:
                 continue
-            if abs(float(lat[k]) - lat_ego) > (scene.width[r] + ego_width) / 2.0 + p.overlap_margin_m:
+            if abs(float(lat[k]) - lat_ego) > (scene.width[r] + ego_width) / 2.0 + margin:
                 continue  # clear of its corridor: it can pass (a car squeezing at a lane's end lets it)
             gap = ahead - scene.length[r] / 2.0 - p.merge_room_m
             if gap < best:
-                best, speed = gap, scene.speed[r] * math.cos(turn)
-        return best, speed
+                best, speed, row = gap, scene.speed[r] * math.cos(turn), r
+        if bodies:
+            gaps = self._footprint_gaps(line, [r for r, _, _ in bodies], scene, s_f, lat_ego, ego_width,
+                                        np.array([m for _, _, m in bodies]))
+            for (r, turn, margin), gap in zip(bodies, gaps.tolist()):
+                if gap >= best:
+                    continue
+                v_r = scene.speed[r]
+                if v_r >= p.footprint_speed_mps:
+                    # Moving on: an obstacle only if it is still in the corridor when the ego gets there
+                    # (it clears the corridor, crossing it square, in its length plus the corridor's width).
+                    clears = (scene.length[r] + ego_width + 2.0 * margin) / v_r + p.pass_margin_s
+                    if travel_time(gap, ego_v, self.a_max, self.v_cap) >= clears:
+                        continue
+                best, speed, row = gap, max(v_r * math.cos(turn), 0.0), r
+        return best, speed, row
+
+    def _footprint_gaps(self, line: _PathLine, rows: list[int], scene: _Scene, s_f: float, lat_ego: float,
+                        ego_width: float, margin: np.ndarray) -> np.ndarray:
+        """(k,) distance [m] from the ego's front to the nearest point of each vehicle's footprint in
+        ``rows`` that lies in the ego's corridor ahead (its width plus ``margin`` (k,) [m] a side,
+        around its own offset from the centreline); inf where none does.
+
+        The nearest point of a footprint inside the corridor lies on the footprint's outline, so the
+        outline is sampled (every 0.5 m at most) and each sample projected on the path."""
+        k = len(rows)
+        corners = footprints(np.array([(scene.x[r], scene.y[r]) for r in rows]),
+                             np.array([scene.heading[r] for r in rows]), np.array([scene.length[r] for r in rows]),
+                             np.array([scene.width[r] for r in rows]))  # (k, 4, 2)
+        t = _OUTLINE_T[None, None, :, None]  # (1, 1, q, 1)
+        outline = corners[:, :, None, :] + t * (np.roll(corners, -1, axis=1) - corners)[:, :, None, :]
+        s, lat, _ = _project(line, outline.reshape(-1, 2))  # (k * 4 * q,)
+        s, lat = s.reshape(k, -1), lat.reshape(k, -1)
+        inside = (np.abs(lat - lat_ego) <= ego_width / 2.0 + margin[:, None]) & (s > s_f)
+        return np.where(inside, s - s_f, np.inf).min(axis=1)
 
     def _stop_accel(self, v: float, v0: float, d: float) -> float:
         """IDM behind a standing obstacle placed so that the front stops ``d`` [m] ahead; the last
@@ -543,9 +760,10 @@ class OnboardPlanner:
         return a
 
     def _stop_lines(self, ego: _EgoPath, s_f: float, v: float, length: float, leader: tuple[float, float],
-                    now: float, mem: _Memory, stops: list[float]) -> None:
+                    now: float, mem: _Memory, stops: list[float]) -> bool:
         """Stops at the next stop lines: red (or yellow it can stop for), a stop sign's full stop,
-        and a stuck leader just past the junction that leaves it no room to clear it."""
+        and a stuck leader just past the junction that leaves it no room to clear it (then it
+        returns True)."""
         p = self.params
         first = True
         for s_e, movement, stop_sign, s_exit in ego.entries:
@@ -558,25 +776,26 @@ class OnboardPlanner:
             if (first and v_lead < p.stuck_speed_mps and s_f + gap < s_exit + length + p.stuck_room_m
                     and stopping_distance(v, self.b_plan) < d + p.stop_margin_m):
                 stops.append(d)  # it would be left standing in the junction
-                return
+                return True
             first = False
             state = self._signal(movement, now)
             if state in _RED and stopping_distance(v, self.b_emergency) < d + p.stop_margin_m:
                 stops.append(d)
-                return
+                return False
             if state in _YELLOW and stopping_distance(v, p.yellow_decel_mps2) < d + p.stop_margin_m:
                 stops.append(d)
-                return
+                return False
             if stop_sign:
                 since = mem.stop_signs.get(movement)
                 if since is None and v < _STANDSTILL_MPS and d <= p.stop_sign_reach_m:
                     mem.stop_signs[movement] = since = now
                 if since is None or now - since < p.stop_duration_s - 1e-9:
                     stops.append(d)
-                    return
+                    return False
+        return False
 
     def _lane_change(self, ego: _EgoPath, s_f: float, v: float, length: float, v0: float, scene: _Scene,
-                     lane_pos: float, mem: _Memory) -> tuple[int, float]:
+                     lane_pos: float, now: float, mem: _Memory) -> tuple[int, float]:
         """(direction to change now or 0, acceleration bound) for the lane change the path needs.
 
         It starts only into gaps that stay safe through the manoeuvre (MOBIL's criterion for
@@ -584,7 +803,8 @@ class OnboardPlanner:
         with room to finish before the lane ends; it calls a change under way off (back to
         the middle of its lane) when the new follower would have to brake harder than
         ``lc_safe_decel_mps2``. Until it changes it drives on, braking only when it must to
-        stop before the lane's end.
+        stop before the lane's end. A standing follower is safe at ``lc_standing_gap_m`` once it
+        has waited (below).
         """
         p, idm = self.params, self.idm
         target, direction, end_s = ego.lane_change
@@ -604,7 +824,19 @@ class OnboardPlanner:
         b_safe = p.lc_safe_decel_mps2
         a_lead = _idm(v, v0, lead_gap, v - lead_v, idm) if lead_gap < math.inf else math.inf
 
+        # A follower standing in the target lane does not close in: once the ego has waited for the
+        # change ``deadlock_wait_s`` (it is a queue, and the follower, a SUMO driver, may be leaving it
+        # room: each would wait for the other) it moves in ahead of it with ``lc_standing_gap_m``.
+        if v < _STANDSTILL_MPS and mem.lc_target is None:
+            mem.lc_wait_since = now if mem.lc_wait_since is None else mem.lc_wait_since
+        elif v >= _STANDSTILL_MPS:
+            mem.lc_wait_since = None
+        waited = (p.break_deadlocks and mem.lc_wait_since is not None
+                  and now - mem.lc_wait_since >= p.deadlock_wait_s - 1e-9)
+
         def lag_safe(gap: float) -> bool:
+            if lag_v < _STANDSTILL_MPS and (waited or (p.break_deadlocks and mem.lc_target == target)):
+                return gap >= p.lc_standing_gap_m
             return gap == math.inf or (gap >= p.lc_min_gap_m
                                        and _idm(lag_v, max(lag_v, v0), gap, lag_v - v, idm) >= -b_safe)
 
@@ -701,10 +933,12 @@ class OnboardPlanner:
     # -- vehicle conflicts ----------------------------------------------------------------------
 
     def _conflicts(self, ego: _EgoPath, s_f: float, v: float, length: float, v0: float, scene: _Scene,
-                   now: float, mem: _Memory, stops: list[float]) -> tuple[float, bool]:
-        """Gap acceptance at the path's conflict areas: adds the stop it needs to ``stops``; returns
-        (an emergency braking bound, whether it should creep in instead: it has waited
-        ``deadlock_s`` with nobody in the area)."""
+                   now: float, mem: _Memory, stops: list[float], relax: frozenset[str],
+                   blockers: set[str]) -> tuple[float, bool]:
+        """Gap acceptance at the path's conflict areas: adds the stop it needs to ``stops`` and the ids
+        of the foes it waits for to ``blockers`` (none for ``relax``: the standing members of a wait
+        cycle it breaks); returns (an emergency braking bound, whether it should creep in instead: it
+        has waited ``deadlock_s`` with nobody in the area)."""
         p = self.params
         path = ego.path
         if not len(path.areas) or path.last_out - s_f + length <= 0.0 or path.first_in - s_f > p.lookahead_m:
@@ -716,6 +950,7 @@ class OnboardPlanner:
         blocked_at, blocked_entry = math.inf, -math.inf  # the first area it must not enter now [m, path]
         blocked_areas: list[int] = []
         blocked_by_committed = False
+        blocking: list[int] = []  # rows of the foes it waits for
         speeds, lengths = scene.speed, scene.length
         for lane, items in scene.occupancy.items():
             if lane in ego.lanes:
@@ -725,6 +960,8 @@ class OnboardPlanner:
                 continue
             internal = lane[0] == ":"
             for pos, r in items:
+                if relax and scene.ids[r] in relax:
+                    continue
                 v_f, l_f = speeds[r], lengths[r]
                 for fp, shared in foe_paths:
                     s_foe = fp.front_s(pos)
@@ -769,6 +1006,7 @@ class OnboardPlanner:
                         blocked_at, blocked_entry = sh.ego_in, sh.ego_entry
                         blocked_areas.append(sh.area)
                         blocked_by_committed = committed
+                        blocking.append(r)
         if blocked_at == math.inf:
             mem.wait_since = None
             return math.inf, False
@@ -792,6 +1030,7 @@ class OnboardPlanner:
         if waited >= p.deadlock_s and not self._occupied(blocked_areas, scene):
             return math.inf, True
         stops.append(d_stop)
+        blockers.update(scene.ids[r] for r in blocking)
         return math.inf, False
 
     def _occupied(self, areas: list[int], scene: _Scene) -> bool:
@@ -801,6 +1040,23 @@ class OnboardPlanner:
             return False
         pts = shapely.points(np.array([(scene.x[r], scene.y[r]) for r in rows]))
         return any(bool(shapely.dwithin(self.map.areas[k].polygon, pts, 1.0).any()) for k in set(areas))
+
+
+_OUTLINE_T = np.linspace(0.0, 1.0, 9, endpoint=False)  # where along each footprint side it is sampled [-]
+
+
+def _project(line: _PathLine, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Points ``xy`` (n, 2) on the path line: (path distance [m], signed lateral offset from the
+    centreline, positive to its left [m], index of the nearest segment), each (n,)."""
+    rel = xy[:, None, :] - line.a[None]  # (n, m, 2)
+    t = np.clip((rel * line.d[None]).sum(-1) / line.length ** 2, 0.0, 1.0)  # (n, m)
+    off = rel - t[..., None] * line.d[None]
+    dist = np.hypot(off[..., 0], off[..., 1])
+    seg = dist.argmin(axis=1)  # (n,)
+    c = np.arange(len(xy))
+    s = line.s0[seg] + t[c, seg] * line.length[seg]
+    lat = np.sign(line.d[seg, 0] * off[c, seg, 1] - line.d[seg, 1] * off[c, seg, 0]) * dist[c, seg]
+    return s, lat, seg
 
 
 def _scene(view: RoadUsers, ego_id: str) -> _Scene:
@@ -819,8 +1075,9 @@ def _scene(view: RoadUsers, ego_id: str) -> _Scene:
         elif lane:
             occupancy.setdefault(lane, []).append((pos[j], j))
     xy = view.xy
+    row = {vid: j for j, vid in enumerate(view.ids) if vid != ego_id}
     return _Scene(view.speed.tolist(), view.length.tolist(), view.width.tolist(), view.heading.tolist(),
-                  xy[:, 0].tolist(), xy[:, 1].tolist(), lanes, occupancy, peds)
+                  xy[:, 0].tolist(), xy[:, 1].tolist(), lanes, occupancy, peds, view.ids, row)
 
 
 class AutowareController(Controller):

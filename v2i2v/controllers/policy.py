@@ -16,18 +16,25 @@ Latency, per decision, with :func:`time.perf_counter`:
 
 :meth:`PolicyController.stats` gives their p50/p99 (and the mean), which the run's
 ``summary.json`` carries. Torch is imported when a checkpoint is loaded, not with this module.
+
+Without a checkpoint the controller runs the policy shipped with the testbed
+(:func:`v2i2v.policies.default_policy`). With ``shield`` (``--shield``) every command passes the
+safety shield (:mod:`v2i2v.controllers.shield`) before it is sent; its interventions go into
+:meth:`PolicyController.stats` under ``shield``. It is off for the paper's comparison.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Sequence
 
 import numpy as np
 
 from v2i2v.controllers.base import Command, ControlContext, Controller
+from v2i2v.controllers.shield import Shield, ShieldConfig
+from v2i2v.policies import default_policy
 from v2i2v.world import RoadUsers
 
 
@@ -35,12 +42,14 @@ from v2i2v.world import RoadUsers
 class PolicyConfig:
     """Settings of the ``policy`` controller."""
 
-    checkpoint: str | None = None  # path of the checkpoint to run (``--policy PATH``)
+    checkpoint: str | None = None  # path of the checkpoint to run (``--policy PATH``); None: the shipped one
     threads: int = 1  # torch CPU threads of the forward pass [-]
     # one observation per controlled CAV with it as the only controlled one (row 0) and the other
     # CAVs as the vehicles its training data held, instead of one joint observation; None: what
     # the checkpoint was trained on (an offline CQL + BC one: single-CAV transitions) [-]
     per_cav: bool | None = None
+    shield: bool = False  # check every command against the road users on the CAV's path (``--shield``)
+    shield_params: ShieldConfig = field(default_factory=ShieldConfig)  # the shield's settings
 
     def __post_init__(self) -> None:
         if self.threads < 1:
@@ -58,10 +67,11 @@ class PolicyController(Controller):
         self.config = config or PolicyConfig()
         self.checkpoint = None
         self.actor = None
-        if self.config.checkpoint is not None:
-            self.load(self.config.checkpoint)
+        self.shield: Shield | None = None
+        self.load(self.config.checkpoint if self.config.checkpoint is not None else default_policy())
         self.t_obs_s: list[float] = []
         self.t_dec_s: list[float] = []
+        self.t_shield_s: list[float] = []
 
     def load(self, path: str) -> None:
         """Load the checkpoint at ``path`` (a CheckpointError names a missing file or a mismatch)."""
@@ -72,8 +82,6 @@ class PolicyController(Controller):
 
     def reset(self, ctx: ControlContext) -> None:
         super().reset(ctx)
-        if self.actor is None:
-            raise ValueError("the policy controller needs a checkpoint (--policy PATH)")
         import torch
 
         from v2i2v.codec import Codec
@@ -83,7 +91,8 @@ class PolicyController(Controller):
         wanted = self.checkpoint.codec
         self.codec = ctx.codec if ctx.codec is not None and ctx.codec.config == wanted else Codec(ctx.site, wanted)
         self.per_cav = self.config.per_cav if self.config.per_cav is not None else self.checkpoint.single_cav
-        self.t_obs_s, self.t_dec_s = [], []
+        self.t_obs_s, self.t_dec_s, self.t_shield_s = [], [], []
+        self.shield = Shield(ctx, self.config.shield_params) if self.config.shield else None
 
     def act(self, view: RoadUsers, controlled: Sequence[str]) -> dict[str, Command]:
         torch, codec = self._torch, self.codec
@@ -112,16 +121,25 @@ class PolicyController(Controller):
         t2 = time.perf_counter()
         self.t_obs_s.append(t1 - t0)
         self.t_dec_s.append(t2 - t1)
+        if self.shield is not None:  # after T_dec: the paper's latency is the policy's own
+            commands = self.shield.check(view, commands)
+            self.t_shield_s.append(time.perf_counter() - t2)
         return commands
 
     def stats(self) -> dict[str, Any]:
-        """Decision latency: p50, p99 and mean of T_dec and T_obs over the run's decisions [s]."""
+        """Decision latency: p50, p99 and mean of T_dec and T_obs (and the shield's check time,
+        T_shield) over the run's decisions [s]; the shield's interventions under ``shield``."""
         out: dict[str, Any] = {"decisions": len(self.t_dec_s)}
-        for name, values in (("t_dec", self.t_dec_s), ("t_obs", self.t_obs_s)):
+        timed = [("t_dec", self.t_dec_s), ("t_obs", self.t_obs_s)]
+        if self.shield is not None:
+            timed.append(("t_shield", self.t_shield_s))
+        for name, values in timed:
             v = np.asarray(values)
             out.update({f"{name}_p50_s": float(np.percentile(v, 50)) if len(v) else None,
                         f"{name}_p99_s": float(np.percentile(v, 99)) if len(v) else None,
                         f"{name}_mean_s": float(v.mean()) if len(v) else None})
         if self.checkpoint is not None:
             out.update(checkpoint=str(self.checkpoint.path), threads=self.config.threads, per_cav=bool(self.per_cav))
+        if self.shield is not None:
+            out["shield"] = self.shield.stats()
         return out

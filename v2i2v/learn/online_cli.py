@@ -33,6 +33,7 @@ def online(
     threads: Optional[int] = typer.Option(None, "--threads", help="Torch CPU threads per process (default: the config's, 1)."),
     rollout_steps: Optional[int] = typer.Option(None, "--rollout-steps", help="Decisions collected per update."),
     max_episode_s: Optional[float] = typer.Option(None, "--max-episode-s", help="Time limit of an episode [s]."),
+    minutes: Optional[float] = typer.Option(None, "--minutes", help="Wall-time budget: stop at the first update after this many minutes (default: none)."),
 ) -> None:
     """Online fine-tuning with attention MAPPO, the curriculum, the adaptive KL threshold and learning rate."""
     from rich.console import Console
@@ -52,6 +53,8 @@ def online(
             raise ValueError("--sites names no site")
         if episodes < 1:
             raise ValueError(f"--episodes must be at least 1, got {episodes}")
+        if minutes is not None and not (minutes > 0 and minutes < float("inf")):
+            raise ValueError(f"--minutes must be a positive finite number, got {minutes}")
         if out.exists() and out.is_dir():
             raise ValueError(f"--out {out} is a folder, not a checkpoint file")
     except (ValueError, ConfigError) as exc:
@@ -69,8 +72,13 @@ def online(
                             description=f"ep {row['episode']} return {row['return']:.1f} SR {row['success_rate']:.2f} "
                                         f"{row['phase']} KL {row['kl']:.2g} lr {row['lr_actor']:.2g}")
 
+        def snapshot(partial) -> None:  # an interrupted run keeps its last snapshot
+            save(partial, out)
+            write_curves(partial.episodes, out.with_suffix(".episodes.csv"), None, window=cfg.success_window)
+
         try:
-            result = train(cfg, site_list, episodes, init=init, on_episode=on_episode)
+            result = train(cfg, site_list, episodes, init=init, on_episode=on_episode, snapshot=snapshot,
+                           time_budget_s=minutes * 60 if minutes is not None else None)
         except (ValueError, CheckpointError, FileNotFoundError) as exc:
             _fail(str(exc))
             return

@@ -36,7 +36,7 @@ def _sweep(lo_a, hi_a, lo_b, hi_b, s):
     overlap_now = (lo_b <= hi_a) & (hi_b >= lo_a)
     enter = np.where(moving, np.minimum(t1, t2), np.where(overlap_now, -np.inf, np.inf))
     leave = np.where(moving, np.maximum(t1, t2), np.where(overlap_now, np.inf, -np.inf))
-    return enter.max(axis=0), leave.min(axis=0)
+    return np.maximum.reduce(enter, axis=0), np.minimum.reduce(leave, axis=0)
 
 
 def _components(fp_a: np.ndarray, fp_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -67,7 +67,7 @@ def _projections(x: np.ndarray, y: np.ndarray, k: int) -> tuple[np.ndarray, ...]
     ax, ay = np.concatenate([bx[:, :k], bx[:, k:]]), np.concatenate([by[:, :k], by[:, k:]])  # (4, k)
     ax2, ay2 = np.concatenate([ax, ax], axis=1), np.concatenate([ay, ay], axis=1)  # (4, 2k)
     on = x[None] * ax2[:, None] + y[None] * ay2[:, None]  # (4 axes, 4 corners, 2k)
-    return ax, ay, on.min(axis=1), on.max(axis=1)
+    return ax, ay, np.minimum.reduce(on, axis=1), np.maximum.reduce(on, axis=1)
 
 
 def _all_pairs(n: int, m: int) -> tuple[np.ndarray, np.ndarray]:
@@ -85,9 +85,13 @@ def pairwise_overlap(fp_a: np.ndarray, fp_b: np.ndarray) -> np.ndarray:
 def pair_overlap(fp_a: np.ndarray, fp_b: np.ndarray) -> np.ndarray:
     """(k,) bool, footprint fp_a[i] overlaps or touches fp_b[i] (k pairs, (k, 4, 2) each)."""
     x, y = _components(fp_a, fp_b)
-    k = x.shape[1] // 2
+    return _overlap(x, y, x.shape[1] // 2)
+
+
+def _overlap(x: np.ndarray, y: np.ndarray, k: int) -> np.ndarray:
+    """:func:`pair_overlap` of the (4, 2k) corners of :func:`_components`."""
     _, _, lo, hi = _projections(x, y, k)
-    return ((lo[:, k:] <= hi[:, :k]) & (hi[:, k:] >= lo[:, :k])).all(axis=0)
+    return np.logical_and.reduce((lo[:, k:] <= hi[:, :k]) & (hi[:, k:] >= lo[:, :k]), axis=0)
 
 
 def pairwise_ttc(
@@ -154,7 +158,7 @@ def pair_ttc_and_gap(
     ttc = np.where(ttc <= horizon_s, ttc, np.inf)
     if not with_gap:
         return ttc, None
-    overlapping = ((lo_b <= hi_a) & (hi_b >= lo_a)).all(axis=0)
+    overlapping = np.logical_and.reduce((lo_b <= hi_a) & (hi_b >= lo_a), axis=0)
     return ttc, np.where(overlapping, 0.0, _disjoint_gap(x, y))
 
 
@@ -197,8 +201,8 @@ def contact_intervals(
     ay = np.concatenate([by, axes[:, :, 1].T])
     on_fp = x[None] * ax[:, None] + y[None] * ay[:, None]  # (K, 4, n)
     on_poly = polygons[:, :, 0].T[None] * ax[:, None] + polygons[:, :, 1].T[None] * ay[:, None]  # (K, k, n)
-    lo_f, hi_f = on_fp.min(axis=1), on_fp.max(axis=1)
-    lo_p, hi_p = on_poly.min(axis=1), on_poly.max(axis=1)
+    lo_f, hi_f = np.minimum.reduce(on_fp, axis=1), np.maximum.reduce(on_fp, axis=1)
+    lo_p, hi_p = np.minimum.reduce(on_poly, axis=1), np.maximum.reduce(on_poly, axis=1)
     s = ax * vel[:, 0] + ay * vel[:, 1]
     return _sweep(lo_p, hi_p, lo_f, hi_f, s)
 
@@ -211,7 +215,7 @@ def _corner_edge_distance(xa: np.ndarray, ya: np.ndarray, xb: np.ndarray, yb: np
     wx, wy = px - sx, py - sy
     t = np.clip((wx * dx + wy * dy) / np.maximum(dx * dx + dy * dy, _EPS), 0.0, 1.0)
     ex, ey = wx - t * dx, wy - t * dy  # (4, 4, k)
-    return np.sqrt((ex * ex + ey * ey).min(axis=(0, 1)))
+    return np.sqrt(np.minimum.reduce(ex * ex + ey * ey, axis=(0, 1)))
 
 
 def pairwise_gap(fp_a: np.ndarray, fp_b: np.ndarray) -> np.ndarray:
@@ -228,7 +232,8 @@ def pairwise_gap(fp_a: np.ndarray, fp_b: np.ndarray) -> np.ndarray:
 
 def pair_gap(fp_a: np.ndarray, fp_b: np.ndarray) -> np.ndarray:
     """(k,) distance between footprints fp_a[i] and fp_b[i] [m]; 0 where they overlap or touch."""
-    return np.where(pair_overlap(fp_a, fp_b), 0.0, _disjoint_gap(*_components(fp_a, fp_b)))
+    x, y = _components(fp_a, fp_b)  # once, for both
+    return np.where(_overlap(x, y, x.shape[1] // 2), 0.0, _disjoint_gap(x, y))
 
 
 def _disjoint_gap(x: np.ndarray, y: np.ndarray) -> np.ndarray:

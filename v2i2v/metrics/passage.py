@@ -69,9 +69,12 @@ from v2i2v.metrics.geometry import drac, pair_closing_speed, pair_gap
 from v2i2v.metrics.paths import Path, RoutePaths, straight_path
 from v2i2v.metrics.pedestrians import occupied_crosswalk_ahead, pedestrian_ahead_distance
 from v2i2v.metrics.pet import PetTracker
-from v2i2v.metrics.projection import CONFLICT_TYPES, Projection, braking_contact, encounter_type, path_ttc, project
+from v2i2v.metrics.projection import (CONFLICT_TYPES, PathSet, Projection, braking_contact, encounter_type, path_ttc,
+                                     project)
 from v2i2v.sim.simulation import Collision
-from v2i2v.world import Kind, RoadUsers, footprints
+from v2i2v.world import Kind, RoadUsers, footprints, unit_vectors
+
+_PEDESTRIAN, _BICYCLE = int(Kind.PEDESTRIAN), int(Kind.BICYCLE)  # plain ints: an enum member costs a lookup per use
 
 ENDINGS = ("arrived", "collision", "timeout")
 """How a passage ends: the CAV arrived, was removed after a collision, or the run gave up on it."""
@@ -223,6 +226,7 @@ class PassageTracker:
         self._passages: dict[str, _Passage] = {}
         self._encounters: set[tuple[str, str]] = set()  # pairs (sorted ids) in a conflict encounter now
         self._last: RoadUsers | None = None  # the previous snapshot (a collided foe may be gone from this one)
+        self._path_set: PathSet | None = None  # the paths of the last projection, concatenated
         self._updates = 0
 
     @property
@@ -313,13 +317,17 @@ class PassageTracker:
 
     def _projection(self, users: RoadUsers, rows: np.ndarray) -> tuple[Projection, list[Path]]:
         """Road users ``rows`` placed on their paths (straight along the heading where none is known)."""
-        is_person = users.kind[rows] == Kind.PEDESTRIAN
-        lanes = [users.lane[r] for r in rows.tolist()] if users.lane else [""] * len(rows)
-        paths: list[Path | None] = [None] * len(rows)
+        is_person = users.kind[rows] == _PEDESTRIAN
+        at = rows.tolist()
+        lanes = [users.lane[r] for r in at] if users.lane else [""] * len(at)
+        paths: list[Path | None] = [None] * len(at)
         if self.paths is not None:
-            ids, heading = users.ids, users.heading
-            paths = [self.paths.path(ids[r], person, lane, float(heading[r])) if lane else None
-                     for r, person, lane in zip(rows.tolist(), is_person.tolist(), lanes)]
+            ids, heading = users.ids, users.heading.tolist()
+            uids, persons, headings = [ids[r] for r in at], is_person.tolist(), [heading[r] for r in at]
+            batch = getattr(self.paths, "paths_of", None)  # RoutePaths has it; another provider, path() alone
+            paths = batch(uids, persons, lanes, headings) if batch is not None else [
+                self.paths.path(u, person, lane, h) if lane else None
+                for u, person, lane, h in zip(uids, persons, lanes, headings)]
         known = np.array([p is not None for p in paths], dtype=bool)
         for k in (~known).nonzero()[0].tolist():
             paths[k] = straight_path(users.xy[rows[k]], float(users.heading[rows[k]]))
@@ -331,8 +339,11 @@ class PassageTracker:
         s = users.lane_pos[rows] * factor if len(users.lane_pos) else np.zeros(len(rows))
         s = np.where(reverse, lane_len - s, s) + np.where(is_person, length / 2.0, 0.0)
         s_front0 = np.where(known, s, length / 2.0)  # a straight path's 0 is the centre now
+        # the same paths as the last step's, mostly: their concatenation is kept
+        self._path_set = self._path_set.of(paths) if self._path_set is not None else PathSet.build(paths)
         proj = project(paths, s_front0, users.speed[rows], length, users.width[rows], users.xy[rows],
-                       users.heading[rows], self.config.ttc_horizon_s, accel=users.accel[rows])
+                       users.heading[rows], self.config.ttc_horizon_s, accel=users.accel[rows],
+                       path_set=self._path_set)
         return proj, paths
 
     def _update_ego(self, users: RoadUsers, fp: np.ndarray, ego: list[tuple[str, int]], t: float,
@@ -344,17 +355,17 @@ class PassageTracker:
         dx, dy = xy[None, :, 0] - xy[rows, None, 0], xy[None, :, 1] - xy[rows, None, 1]  # (e, n)
         foe = np.sqrt(dx * dx + dy * dy) <= cfg.range_m
         foe[np.arange(e), rows] = False
-        pk, pj = np.nonzero(foe)  # (p,) each: the pairs within range
+        pk, pj = foe.nonzero()  # (p,) each: the pairs within range
         pi = rows[pk]
         # every ego and every foe in range placed on its path once; li, lj their rows in the projection
-        involved = np.unique(np.concatenate([rows, pj]))
+        involved = _unique_rows(rows, pj, len(users))
         proj, paths = self._projection(users, involved)
-        li, lj = np.searchsorted(involved, pi), np.searchsorted(involved, pj)
+        li, lj = involved.searchsorted(pi), involved.searchsorted(pj)
         zx, zy = xy[rows, 0] - self.zone_xy[0], xy[rows, 1] - self.zone_xy[1]
         dist = np.sqrt(zx * zx + zy * zy)
         in_zone, in_scope = dist <= self.zone_radius_m, dist <= self.scope_radius_m
-        row_ttc = np.full(e, np.inf)
-        step_drac = np.full(e, -np.inf)  # most demanding closing foe
+        row_ttc = _filled(e, np.inf)
+        step_drac = _filled(e, -np.inf)  # most demanding closing foe
         # a sampled TTC needs refining only where it may fall below the conflict threshold or the
         # passage's smallest TTC so far (in scope); elsewhere its sample interval's upper end does
         min_so_far = np.array([self._passages[vid].min_ttc_s for vid, _ in ego])
@@ -362,11 +373,16 @@ class PassageTracker:
         pair_ttc = path_ttc(proj, li, lj, cfg.ttc_horizon_s, cfg.ttc_sample_s, cfg.ttc_bisections,
                             refine_below=bound[pk])
         pair_type = self._gate(users, proj, pj, li, lj, pair_ttc)
-        pair_closing = np.full(len(pk), np.nan)
-        if len(pk):
+        pair_closing = _filled(len(pk), np.nan)
+        # Most pairs never meet (TTC inf): that changes no minimum, and their closing speed is read
+        # nowhere (DRAC on a collision course and the conflict events need a TTC), so only the
+        # others are computed on; without drac_collision_course DRAC needs every pair's.
+        live = (pair_ttc != np.inf).nonzero()[0]
+        need = live if cfg.drac_collision_course else np.arange(len(pk))
+        if len(need):
             heading0 = proj.heading0
-            vel = users.speed[involved, None] * np.stack([np.cos(heading0), np.sin(heading0)], axis=-1)
-            pair_closing = pair_closing_speed(xy[pi], vel[li], xy[pj], vel[lj])
+            vel = users.speed[involved, None] * unit_vectors(heading0)
+            pair_closing[need] = pair_closing_speed(xy[pi[need]], vel[li[need]], xy[pj[need]], vel[lj[need]])
             closing_pair = (pair_closing > 0) & in_scope[pk]
             if cfg.drac_collision_course:
                 closing_pair &= np.isfinite(pair_ttc)
@@ -374,26 +390,31 @@ class PassageTracker:
             if len(q):
                 pair_drac = drac(pair_closing[q], pair_gap(fp[pi[q]], fp[pj[q]]))
                 np.maximum.at(step_drac, pk[q], np.where(np.isfinite(pair_drac), pair_drac, -np.inf))
-            scoped = in_scope[pk]
+        if len(live):
+            scoped = live[in_scope[pk[live]]]
             np.minimum.at(row_ttc, pk[scoped], pair_ttc[scoped])
-        stopped = users.speed[rows] < cfg.stop_speed_mps
-        peds = (users.kind == Kind.PEDESTRIAN).nonzero()[0]
+        stopped = (users.speed[rows] < cfg.stop_speed_mps).tolist()
+        peds = (users.kind == _PEDESTRIAN).nonzero()[0]
         dt = self.step_length_s
-        ego_paths = dict(zip(involved.tolist(), paths))
-        for k, ((vid, row), (x_k, y_k)) in enumerate(zip(ego, xy[rows].tolist())):
+        # the loop reads plain Python values (a numpy scalar per read costs more than the work)
+        ego_at = involved.searchsorted(rows).tolist()  # each ego's row in the projection
+        s_front = proj.s_front0.tolist()
+        yields = len(peds) and self.paths is not None
+        for k, ((vid, row), (x_k, y_k), zone_k, stopped_k, ttc_k, drac_k) in enumerate(zip(
+                ego, xy[rows].tolist(), in_zone.tolist(), stopped, row_ttc.tolist(), step_drac.tolist())):
             p = self._passages[vid]
             p.xy = (x_k, y_k)
-            if in_zone[k]:
+            if zone_k:
                 p.zone_time_s += dt
-            if stopped[k]:
+            if stopped_k:
                 if not p.stopped and math.isnan(p.ped_stop_distance_m) and len(peds):
                     p.ped_stop_distance_m = pedestrian_ahead_distance(users, row, peds, cfg.ped_stop_search_m,
                                                                       cfg.ped_stop_lateral_m)
                 p.stop_time_s += dt
-            p.stopped = bool(stopped[k])
-            if len(peds) and self.paths is not None and ego_paths[row].crosswalks:
-                self._ped_yield(p, users, row, ego_paths[row], float(proj.s_front0[np.searchsorted(involved, row)]), peds)
-            ttc_k, drac_k = float(row_ttc[k]), float(step_drac[k])
+            p.stopped = stopped_k
+            path = paths[ego_at[k]]
+            if yields and path.crosswalks:
+                self._ped_yield(p, users, row, path, s_front[ego_at[k]], peds)
             if ttc_k < p.min_ttc_s:  # a new most critical foe (rare: look it up only then)
                 mine = (pi == row) & in_scope[pk]
                 p.critical_foe = users.ids[int(pj[mine][np.argmin(pair_ttc[mine])])]
@@ -501,8 +522,23 @@ class PassageTracker:
                 p.min_pet_s = pet_s
 
 
+def _unique_rows(a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
+    """``np.unique`` of the rows (in 0..n-1) in ``a`` and ``b``, by a mask (cheaper for a few dozen)."""
+    mask = np.zeros(n, dtype=bool)
+    mask[a] = True
+    mask[b] = True
+    return mask.nonzero()[0]
+
+
+def _filled(n: int, value: float) -> np.ndarray:
+    """``np.full(n, value)`` (float), in two cheap calls."""
+    out = np.empty(n)
+    out.fill(value)
+    return out
+
+
 def _foe_kind(kind: int) -> str:
-    return "pedestrian" if kind == Kind.PEDESTRIAN else "cyclist" if kind == Kind.BICYCLE else "vehicle"
+    return "pedestrian" if kind == _PEDESTRIAN else "cyclist" if kind == _BICYCLE else "vehicle"
 
 
 def cumulative_conflict_rate(conflicts_per_passage: Sequence[int] | np.ndarray) -> np.ndarray:

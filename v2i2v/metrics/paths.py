@@ -153,6 +153,23 @@ class RoutePaths:
         self._cache[uid] = (key, path)
         return path
 
+    def paths_of(self, uids: list[str], is_person: list[bool], lane_ids: list[str],
+                 headings: list[float]) -> list[Path | None]:
+        """:meth:`path` of each road user (None where its lane is ""), a vehicle's cached one
+        looked up here directly (the common case, once per road user and step)."""
+        cache, out = self._cache, []
+        for uid, person, lane, heading in zip(uids, is_person, lane_ids, headings):
+            if not lane:
+                out.append(None)
+                continue
+            if not person:
+                hit = cache.get(uid)
+                if hit is not None and hit[0][0] == lane and not hit[0][1]:  # key (lane, False), as path() has it
+                    out.append(hit[1])
+                    continue
+            out.append(self.path(uid, person, lane, heading))
+        return out
+
     def retain(self, ids: set[str] | frozenset[str]) -> None:
         """Forget the paths of road users not in ``ids`` (those that left)."""
         for uid in [u for u in self._cache if u not in ids]:

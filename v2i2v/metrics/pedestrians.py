@@ -53,12 +53,14 @@ def occupied_crosswalk_ahead(users: RoadUsers, path: Path, s_front: float, peds:
     """Along ``path`` from the front bumper (at arc length ``s_front``), the distance to the first
     crosswalk 0 to ``search_m`` ahead with a pedestrian (of rows ``peds``) on it, or on a walking
     area within ``approach_m`` of it [m]; None if there is none."""
-    lanes = [users.lane[j] if users.lane else "" for j in peds.tolist()]
-    polys = {c.lane_id: c.polygon for c in crosswalks}
+    lanes = polys = None  # looked up only once a crosswalk is in reach (most steps none is)
     for lane_id, s_entry in path.crosswalks:
         ahead = s_entry - s_front
         if ahead < 0 or ahead > search_m:
             continue
+        if lanes is None:
+            lanes = [users.lane[j] if users.lane else "" for j in peds.tolist()]
+            polys = {c.lane_id: c.polygon for c in crosswalks}
         on = [j for j, lane in zip(peds.tolist(), lanes) if lane == lane_id]
         near = [j for j, lane in zip(peds.tolist(), lanes) if lane.startswith(":") and "_w" in lane]
         if not on and near:

@@ -60,8 +60,8 @@ class PetTracker:
             cols = np.array([index.get(uid, -1) for uid in self._last_ids])
             kept = cols >= 0
             before[:, cols[kept]] = self._last_inside[:, kept]
-            vanished = self._last_inside[:, ~kept].any(axis=1)
-        changed = ((inside_now != before).any(axis=1) | vanished).nonzero()[0]
+            vanished = np.logical_or.reduce(self._last_inside[:, ~kept], axis=1)
+        changed = (np.logical_or.reduce(inside_now != before, axis=1) | vanished).nonzero()[0]
         self._last_ids, self._last_inside = users.ids, inside_now
         lanes = users.lane if users.lane else ("",) * len(users)
         todo = []  # (area, exits, users that left it, users that entered it) with a contact to place
@@ -110,12 +110,15 @@ class PetTracker:
 
         Bounding boxes rule out most pairs; shapely's exact predicate decides the rest.
         """
-        lo, hi = fp.min(axis=1), fp.max(axis=1)  # (n, 2) footprint bounds
+        # (n, 2) footprint bounds: the corners' min and max, pairwise (a reduction over the short
+        # middle axis costs several times more)
+        lo = np.minimum(np.minimum(fp[:, 0], fp[:, 1]), np.minimum(fp[:, 2], fp[:, 3]))
+        hi = np.maximum(np.maximum(fp[:, 0], fp[:, 1]), np.maximum(fp[:, 2], fp[:, 3]))
         b = self._bounds  # (areas, 4): xmin, ymin, xmax, ymax
         near = ((lo[None, :, 0] <= b[:, None, 2]) & (hi[None, :, 0] >= b[:, None, 0])
                 & (lo[None, :, 1] <= b[:, None, 3]) & (hi[None, :, 1] >= b[:, None, 1]))  # (areas, n)
         inside = np.zeros_like(near)
-        a, j = np.nonzero(near)
+        a, j = near.nonzero()
         if len(a):
             inside[a, j] = shapely.intersects(self._areas[a], shapely.polygons(fp[j]))
         return inside

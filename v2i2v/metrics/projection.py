@@ -36,7 +36,7 @@ import numpy as np
 
 from v2i2v.metrics.geometry import pair_overlap, pair_ttc_and_gap
 from v2i2v.metrics.paths import Path
-from v2i2v.world import footprints
+from v2i2v.world import footprints, unit_vectors
 
 CONFLICT_TYPES = ("rear_end", "merging", "crossing", "pedestrian", "cyclist")
 """Encounter types: same path one behind the other; paths that join (or run side by side);
@@ -81,7 +81,10 @@ class Projection:
         s_front = self.s_front0[rows, None] + ds  # (m, T)
         m, n_t = s_front.shape
         # front and rear points in one interpolation: (m, 2, T)
-        x, y = self._xy(rows, np.stack([s_front, s_front - self.length[rows, None]], axis=1))
+        both = np.empty((m, 2, n_t))  # front and rear arc lengths (np.stack of the two)
+        both[:, 0] = s_front
+        both[:, 1] = s_front - self.length[rows, None]
+        x, y = self._xy(rows, both)
         return _centre_heading(x[:, 0], y[:, 0], x[:, 1], y[:, 1], self.offset[rows, None])
 
     def place(self, rows: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -98,33 +101,62 @@ class Projection:
         return footprints(centre, heading, self.length[rows], self.width[rows])
 
 
+@dataclass(frozen=True)
+class PathSet:
+    """Paths concatenated for :func:`project` (see the module docstring); built once for a list of
+    paths and reused while the same path objects come in the same order (:meth:`of`)."""
+
+    paths: tuple[Path, ...]  # held, so that their ids stay theirs while this lives
+    s_cat: np.ndarray  # (N,) arc lengths, row i's shifted by i * _ROW_OFFSET_M [m]
+    x_cat: np.ndarray  # (N,) x [m]
+    y_cat: np.ndarray  # (N,) y [m]
+    run_cat: np.ndarray  # (N,) straight run of each point's segment
+    lanes: tuple[tuple[str, ...], ...]  # (u,) lanes of each path
+
+    @staticmethod
+    def build(paths: Sequence[Path]) -> "PathSet":
+        u = len(paths)
+        if u:
+            shift = np.arange(u) * _ROW_OFFSET_M
+            sizes = [len(p.s) for p in paths]
+            s_cat = np.concatenate([p.s for p in paths]) + np.repeat(shift, sizes)
+            xy_cat = np.concatenate([p.xy for p in paths])
+            run_cat = np.concatenate([p.runs for p in paths])
+        else:
+            s_cat, xy_cat, run_cat = np.zeros(0), np.zeros((0, 2)), np.zeros(0, dtype=int)
+        return PathSet(tuple(paths), s_cat, np.ascontiguousarray(xy_cat[:, 0]), np.ascontiguousarray(xy_cat[:, 1]),
+                       run_cat, tuple([p.lanes for p in paths]))
+
+    def of(self, paths: Sequence[Path]) -> "PathSet":
+        """This set if ``paths`` are its paths (the same objects, in order), else a new one built from them."""
+        mine = self.paths
+        if len(mine) == len(paths) and all(a is b for a, b in zip(mine, paths)):
+            return self
+        return PathSet.build(paths)
+
+
 def project(paths: Sequence[Path], s_front0: np.ndarray, speed: np.ndarray, length: np.ndarray,
             width: np.ndarray, centre: np.ndarray, heading: np.ndarray, horizon_s: float,
-            accel: np.ndarray | None = None) -> Projection:
+            accel: np.ndarray | None = None, path_set: PathSet | None = None) -> Projection:
     """Place road users on their ``paths``; ``centre`` and ``heading`` (their footprint now) give the offset;
-    ``accel`` (default 0) is used only by :func:`braking_contact`."""
+    ``accel`` (default 0) is used only by :func:`braking_contact`; ``path_set``: the paths already
+    concatenated (:class:`PathSet`), else they are here."""
     u = len(paths)
-    shift = np.arange(u) * _ROW_OFFSET_M
-    if u:
-        sizes = [len(p.s) for p in paths]
-        s_cat = np.concatenate([p.s for p in paths]) + np.repeat(shift, sizes)
-        xy_cat = np.concatenate([p.xy for p in paths])
-        run_cat = np.concatenate([p.runs for p in paths])
-    else:
-        s_cat, xy_cat, run_cat = np.zeros(0), np.zeros((0, 2)), np.zeros(0, dtype=int)
+    cat = path_set if path_set is not None else PathSet.build(paths)
+    s_cat, x_cat, y_cat, run_cat = cat.s_cat, cat.x_cat, cat.y_cat, cat.run_cat
     s_front0 = np.asarray(s_front0, dtype=float)
     speed = np.maximum(np.asarray(speed, dtype=float), 0.0)
     length, width = np.asarray(length, dtype=float), np.asarray(width, dtype=float)
     accel = np.zeros(u) if accel is None else np.asarray(accel, dtype=float)
-    proj = Projection(s_cat=s_cat, x_cat=np.ascontiguousarray(xy_cat[:, 0]), y_cat=np.ascontiguousarray(xy_cat[:, 1]),
-                      s_front0=s_front0, speed=speed, accel=accel, length=length, width=width,
-                      offset=np.zeros(u), straight=np.zeros(u, dtype=bool), lanes=tuple(p.lanes for p in paths),
-                      centre0=np.zeros((u, 2)), heading0=np.zeros(u))
     if not u:
-        return proj
-    rows = np.arange(u)
+        return Projection(s_cat=s_cat, x_cat=x_cat, y_cat=y_cat, s_front0=s_front0, speed=speed, accel=accel,
+                          length=length, width=width, offset=np.zeros(u), straight=np.zeros(u, dtype=bool),
+                          lanes=cat.lanes, centre0=np.zeros((u, 2)), heading0=np.zeros(u))
+    shift = np.arange(u) * _ROW_OFFSET_M
     # the path's points at the front now, 0.1 m either side of it, and at the rear: (u, 4)
-    px, py = proj._xy(rows, s_front0[:, None] + np.array([0.0, 0.1, -0.1, 0.0]) - np.array([0, 0, 0, 1.0]) * length[:, None])
+    q = s_front0[:, None] + np.array([0.0, 0.1, -0.1, 0.0]) - np.array([0, 0, 0, 1.0]) * length[:, None]
+    q = q + shift[:, None]  # as Projection._xy shifts them
+    px, py = np.interp(q, s_cat, x_cat), np.interp(q, s_cat, y_cat)
     # sideways offset of the actual front from the path's point there
     h = np.asarray(heading, dtype=float)
     centre = np.asarray(centre, dtype=float)
@@ -134,11 +166,11 @@ def project(paths: Sequence[Path], s_front0: np.ndarray, speed: np.ndarray, leng
     offset = ((fy - py[:, 0]) * tx - (fx - px[:, 0]) * ty) / norm
     centre0, heading0 = _centre_heading(px[:, :1], py[:, :1], px[:, 3:], py[:, 3:], offset[:, None])
     # straight: the segments under the rear now and under the front at the horizon lie on one straight run
-    lo = np.searchsorted(s_cat, s_front0 - length + shift, side="right") - 1
-    hi = np.searchsorted(s_cat, s_front0 + speed * horizon_s + shift, side="right") - 1
+    lo = s_cat.searchsorted(s_front0 - length + shift, side="right") - 1
+    hi = s_cat.searchsorted(s_front0 + speed * horizon_s + shift, side="right") - 1
     straight = run_cat[lo] == run_cat[hi]
-    return Projection(s_cat=s_cat, x_cat=proj.x_cat, y_cat=proj.y_cat, s_front0=s_front0, speed=speed, accel=accel,
-                      length=length, width=width, offset=offset, straight=straight, lanes=proj.lanes,
+    return Projection(s_cat=s_cat, x_cat=x_cat, y_cat=y_cat, s_front0=s_front0, speed=speed, accel=accel,
+                      length=length, width=width, offset=offset, straight=straight, lanes=cat.lanes,
                       centre0=centre0[:, 0], heading0=heading0[:, 0])
 
 
@@ -165,7 +197,8 @@ def path_ttc(proj: Projection, ia: np.ndarray, ib: np.ndarray, horizon_s: float,
     only needs values below a bound saves the bisection); None refines all.
     """
     ia, ib = np.asarray(ia, dtype=int), np.asarray(ib, dtype=int)
-    ttc = np.full(len(ia), np.inf)
+    ttc = np.empty(len(ia))
+    ttc.fill(np.inf)
     if not len(ia):
         return ttc
     both = proj.straight[ia] & proj.straight[ib]
@@ -174,7 +207,7 @@ def path_ttc(proj: Projection, ia: np.ndarray, ib: np.ndarray, horizon_s: float,
         rows = np.concatenate([ia[q], ib[q]])
         heading = proj.heading0[rows]
         fp = footprints(proj.centre0[rows], heading, proj.length[rows], proj.width[rows])
-        vel = proj.speed[rows, None] * np.stack([np.cos(heading), np.sin(heading)], axis=-1)
+        vel = proj.speed[rows, None] * unit_vectors(heading)
         m = len(q)
         ttc[q] = pair_ttc_and_gap(fp[:m], vel[:m], fp[m:], vel[m:], horizon_s, with_gap=False)[0]
     q = (~both).nonzero()[0]
@@ -189,8 +222,11 @@ def _first_overlap(proj: Projection, ia: np.ndarray, ib: np.ndarray, ds_of) -> t
 
     ``ds_of(users)`` gives the (u, T) distances the users have moved at each sample.
     """
-    users = np.unique(np.concatenate([ia, ib]))
-    a, b = np.searchsorted(users, ia), np.searchsorted(users, ib)  # rows of ``users``
+    mask = np.zeros(len(proj.s_front0), dtype=bool)  # np.unique of ia and ib, by a mask
+    mask[ia] = True
+    mask[ib] = True
+    users = mask.nonzero()[0]
+    a, b = users.searchsorted(ia), users.searchsorted(ib)  # rows of ``users``
     centre, heading = proj.place_at(users, ds_of(users))  # (u, T, 2), (u, T)
     n_t = heading.shape[1]
     radius = np.hypot(proj.length[users], proj.width[users]) / 2.0  # (u,)
@@ -198,7 +234,8 @@ def _first_overlap(proj: Projection, ia: np.ndarray, ib: np.ndarray, ds_of) -> t
     reach = (radius[a] + radius[b])[:, None]
     near = d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1] <= reach * reach  # bounding circles meet
     pk, tk = near.nonzero()
-    first = np.full(len(ia), n_t)
+    first = np.empty(len(ia), dtype=int)
+    first.fill(n_t)
     if len(pk):
         ua, ub = users[a[pk]], users[b[pk]]
         fa = footprints(centre[a[pk], tk], heading[a[pk], tk], proj.length[ua], proj.width[ua])
@@ -212,7 +249,8 @@ def _sampled_ttc(proj: Projection, ia: np.ndarray, ib: np.ndarray, horizon_s: fl
                  sample_s: float, iterations: int, refine_below: np.ndarray | None = None) -> np.ndarray:
     times = np.arange(0.0, horizon_s + 1e-9, sample_s)  # (T,)
     first, n_t = _first_overlap(proj, ia, ib, lambda users: proj.speed[users, None] * times)
-    out = np.full(len(ia), np.inf)
+    out = np.empty(len(ia))
+    out.fill(np.inf)
     found = first < n_t
     out[found & (first == 0)] = 0.0
     q = (found & (first > 0)).nonzero()[0]
@@ -225,7 +263,7 @@ def _sampled_ttc(proj: Projection, ia: np.ndarray, ib: np.ndarray, horizon_s: fl
         n = 2 ** iterations
         lo = times[first[q] - 1]
         sub = lo[:, None] + (np.arange(1, n + 1) / n)[None, :] * sample_s  # (r, n)
-        rows_a, rows_b = np.repeat(ia[q], n), np.repeat(ib[q], n)
+        rows_a, rows_b = ia[q].repeat(n), ib[q].repeat(n)
         hit = pair_overlap(proj.footprints(rows_a, sub.ravel()), proj.footprints(rows_b, sub.ravel())).reshape(-1, n)
         k = np.where(hit.any(axis=1), hit.argmax(axis=1), n - 1)
         out[q] = sub[np.arange(len(q)), k]

@@ -31,7 +31,12 @@ def hidden_foes(viewer_rows: Sequence[int], users: RoadUsers, visibility_matrix:
         raise ValueError(f"visibility_matrix has shape {vis.shape}, expected {(len(viewer_rows), len(users))}")
     hidden = ~vis
     hidden[np.arange(len(viewer_rows)), viewer_rows] = False
-    return {users.ids[r]: sorted(users.ids[j] for j in np.flatnonzero(hidden[i])) for i, r in enumerate(viewer_rows)}
+    # the columns put in id order once: each viewer's hidden ids then come out sorted, by one mask
+    ids = users.ids
+    order = sorted(range(len(ids)), key=ids.__getitem__)
+    sorted_ids = np.array([ids[j] for j in order] + [None], dtype=object)[:-1]  # (a None keeps it 1-D)
+    hidden = hidden[:, order] if len(order) else hidden
+    return {ids[r]: sorted_ids[hidden[i]].tolist() for i, r in enumerate(viewer_rows.tolist())}
 
 
 class IgnoreIdsCache:

@@ -36,6 +36,8 @@ def detect(
     clipped at 0 (speed is along the heading) and a noisy heading wrapped to [-pi, pi).
     """
     seen = users.subset(np.asarray(visible, dtype=bool).nonzero()[0])
+    if not cfg.has_noise:
+        return seen  # exact values (what _add_noise returns then)
     return _add_noise(seen, np.ones(len(seen), dtype=bool), cfg, rng)
 
 

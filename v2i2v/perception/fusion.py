@@ -34,18 +34,23 @@ def fuse_with_times(rsu_detections: RoadUsers, reports: Sequence[RoadUsers]) -> 
                 best[vid] = (t, i)
         offset += len(src)
     order = sorted(best)
-    rows = np.array([best[v][1] for v in order], dtype=int)
-    times = np.array([best[v][0] for v in order], dtype=float)
+    chosen = [best[v] for v in order]
+    rows = np.array([c[1] for c in chosen], dtype=int)
+    times = np.array([c[0] for c in chosen], dtype=float)
     fused_time = float(times.max()) if len(times) else max(float(s.time_s) for s in sources)
-    return _concat(sources, fused_time, rows), times
+    return _concat(sources, fused_time, rows, ids=tuple(order)), times
 
 
-def _concat(parts: Sequence[RoadUsers], time_s: float, rows: np.ndarray | None = None) -> RoadUsers:
+def _concat(parts: Sequence[RoadUsers], time_s: float, rows: np.ndarray | None = None,
+            ids: tuple[str, ...] | None = None) -> RoadUsers:
     """The rows ``rows`` (default all) of ``parts`` put end to end, in one snapshot stamped ``time_s``;
-    missing lane labels become "" / nan, missing signals -1 (unknown)."""
-    pick = (lambda seq: tuple(seq)) if rows is None else (lambda seq: tuple(seq[i] for i in rows))  # noqa: E731
+    missing lane labels become "" / nan, missing signals -1 (unknown). ``ids``: the ids of those
+    rows, where the caller has them."""
+    at = None if rows is None else rows.tolist()  # plain ints index tuples several times faster
+    pick = (lambda seq: tuple(seq)) if at is None else (lambda seq: tuple([seq[i] for i in at]))  # noqa: E731
     take = (lambda a: a) if rows is None else (lambda a: a[rows])  # noqa: E731
-    with_lanes = any(len(p.lane) for p in parts if len(p))
+    filled = [p for p in parts if len(p)]
+    with_lanes = any(len(p.lane) for p in filled)
     lanes: tuple[str, ...] = ()
     lane_pos = np.zeros(0)
     if with_lanes:
@@ -54,16 +59,16 @@ def _concat(parts: Sequence[RoadUsers], time_s: float, rows: np.ndarray | None =
             [p.lane_pos if len(p.lane_pos) == len(p) else np.full(len(p), np.nan) for p in parts]
         ))
     signals = np.zeros(0, dtype=int)
-    if any(len(p.signals) for p in parts if len(p)):
+    if any(len(p.signals) for p in filled):
         signals = take(np.concatenate(
             [p.signals if len(p.signals) == len(p) else np.full(len(p), -1) for p in parts]
-        )).astype(int)
+        )).astype(int, copy=False)
     cat = lambda name: take(np.concatenate([getattr(p, name) for p in parts]))  # noqa: E731
-    return RoadUsers(
+    return RoadUsers.made(
         time_s=time_s,
-        ids=pick([v for p in parts for v in p.ids]),
-        kind=cat("kind").astype(int),
-        is_cav=cat("is_cav").astype(bool),
+        ids=ids if ids is not None else pick([v for p in parts for v in p.ids]),
+        kind=cat("kind").astype(int, copy=False),
+        is_cav=cat("is_cav").astype(bool, copy=False),
         xy=take(np.concatenate([p.xy.reshape(-1, 2) for p in parts])),
         heading=cat("heading"),
         speed=cat("speed"),

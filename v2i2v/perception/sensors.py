@@ -46,7 +46,7 @@ import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
-from v2i2v.world import RoadUsers, footprints
+from v2i2v.world import RoadUsers, footprints, unit_vectors
 
 SIGHT_TOLERANCE_M = 0.01
 """A sight line must cut this deep into an obstacle to be blocked [m]."""
@@ -156,7 +156,7 @@ def mount_pose(users: RoadUsers, rows: Sequence[int], cfg: SensorConfig) -> tupl
     """Position (k, 2) [m] and boresight (k,) [rad] of a sensor mounted on the road users at ``rows``."""
     rows = np.asarray(rows, dtype=int)
     heading = users.heading[rows]
-    ahead = np.stack([np.cos(heading), np.sin(heading)], axis=-1) * cfg.mount_forward_m
+    ahead = unit_vectors(heading) * cfg.mount_forward_m
     return users.xy[rows] + ahead, heading + math.radians(cfg.heading_offset_deg)
 
 
@@ -236,13 +236,13 @@ class _Obstacles:
         """
         margin = _SAT_MARGIN_M
         count = np.bincount(obstacle, minlength=len(self))
-        vx, vy, ax, ay, lo_out, hi_out, lo_in, hi_in = np.repeat(self.geom, count, axis=2)  # (K, k) each
+        vx, vy, ax, ay, lo_out, hi_out, lo_in, hi_in = self.geom.repeat(count, axis=2)  # (K, k) each
         a0, a1, b0, b1 = a[:, 0], a[:, 1], b[:, 0], b[:, 1]
         # on the hull's edge normals
         on_a, on_b = ax * a0 + ay * a1, ax * b0 + ay * b1  # (K, k)
         s_lo, s_hi = np.minimum(on_a, on_b), np.maximum(on_a, on_b)
-        apart = ((s_hi < lo_out) | (s_lo > hi_out)).any(axis=0)
-        inside = ((s_hi > lo_in) & (s_lo < hi_in)).all(axis=0)
+        apart = np.logical_or.reduce((s_hi < lo_out) | (s_lo > hi_out), axis=0)
+        inside = np.logical_and.reduce((s_hi > lo_in) & (s_lo < hi_in), axis=0)
         # on the segment's normal, where the segment projects to one value (NaN for a zero-length
         # segment, which then decides nothing)
         dx, dy = b0 - a0, b1 - a1
@@ -251,7 +251,7 @@ class _Obstacles:
             nx, ny = -dy / length, dx / length
         c = nx * a0 + ny * a1  # (k,)
         on_v = vx * nx + vy * ny  # (K, k)
-        v_lo, v_hi = on_v.min(axis=0), on_v.max(axis=0)
+        v_lo, v_hi = np.minimum.reduce(on_v, axis=0), np.maximum.reduce(on_v, axis=0)
         apart |= (c < v_lo - margin) | (c > v_hi + margin)
         inside &= (c > v_lo + margin) & (c < v_hi - margin)
         hit = inside & ~apart
@@ -333,22 +333,22 @@ def _visible(
         if len(si) == 0 or len(obstacles) == 0:
             return ~blocked
         a, b = sensor_xy[si], points[ti, pj]  # (k, 2) each
-        obst, line = np.nonzero(near(si, ti, a, b))  # sorted by obstacle
+        obst, line = near(si, ti, a, b).nonzero()  # sorted by obstacle
         blocked[line[obstacles.hit(a[line], b[line], obst)]] = True
         return ~blocked
 
     # A pair whose centre's sight line meets no obstacle's bounding box is seen by its centre; the
     # others have all their sight points tested at once.
-    si, ti = np.nonzero(in_range if todo is None else todo[:, :, 0])
+    si, ti = (in_range if todo is None else todo[:, :, 0]).nonzero()
     risky = np.zeros(len(si), dtype=bool)
     if len(obstacles) and len(si):
-        risky = near(si, ti, sensor_xy[si], points[ti, 0]).any(axis=0)
+        risky = np.logical_or.reduce(near(si, ti, sensor_xy[si], points[ti, 0]), axis=0)
     visible[si[~risky], ti[~risky]] = True
     if todo is None:
-        si, ti = np.nonzero(in_range & ~visible)
-        si, ti, pj = np.repeat(si, n_points), np.repeat(ti, n_points), np.arange(len(si) * n_points) % n_points
+        si, ti = (in_range & ~visible).nonzero()
+        si, ti, pj = si.repeat(n_points), ti.repeat(n_points), np.arange(len(si) * n_points) % n_points
     else:
-        si, ti, pj = np.nonzero(todo & ~visible[:, :, None])
+        si, ti, pj = (todo & ~visible[:, :, None]).nonzero()
     ok = clear(si, ti, pj)
     visible[si[ok], ti[ok]] = True
     return visible

@@ -290,11 +290,16 @@ class CoSimulation:
                 row = self._finish(vid)
                 if row is not None:
                     done.append(row)
-        for vid in self.demand.update(gone):
+        removed = self.demand.update(gone)
+        for vid in removed:
+            self.actuation.forget(vid)
             if vid in self.logged:  # a scripted repetition ran out of time: no passage
                 self.logged.discard(vid)
                 self.tracker.finish(vid, sim.time_s, "timeout")
                 self.aborted += 1
+        if removed:  # the next step must not drive the vehicles just taken out
+            self.users = users = sim.road_users()
+            self._sense(users)
         return self._result(collisions=tuple(collisions), handovers=tuple(handovers), passages=tuple(done),
                             left=tuple(gone), events=tuple(self.events[logged_before:]))
 

@@ -159,6 +159,9 @@ class Simulation:
         self.config = config
         self.api: Any = None
         self._cav_types: set[str] = set()
+        self._get: _Getters | None = None  # the per-road-user getters of road_users(), bound at its first call
+        self._static_vehicle: dict[str, tuple[float, float, int, bool]] = {}  # see _static
+        self._static_person: dict[str, tuple[float, float, int, bool]] = {}
 
     @property
     def step_length_s(self) -> float:
@@ -232,6 +235,8 @@ class Simulation:
                 sys.stderr.write(said)  # what SUMO said while starting fine
         self.api = api
         self._cav_types = set(cav_types)
+        self._get = None
+        self._forget()
         _live = weakref.ref(self)
 
     def close(self) -> None:
@@ -242,6 +247,8 @@ class Simulation:
                 self.api.close()
             finally:
                 self.api = None
+                self._get = None
+                self._forget()
                 if _live is not None and _live() is self:
                     _live = None
 
@@ -273,43 +280,71 @@ class Simulation:
         """Every vehicle (and person) now in the network as one snapshot.
 
         Each quantity is read for all vehicles in one pass and converted to an
-        array once. (libsumo subscriptions measured slower: SUMO then assembles
-        every result in its step, and converting them costs as much as the getters.)
+        array once; what does not change over a road user's life (length, width,
+        class, CAV or not) is read once per road user (:meth:`_static`). (libsumo
+        subscriptions measured slower: SUMO then assembles every result in its
+        step, and converting them costs as much as the getters.)
         """
-        v, p = self.api.vehicle, self.api.person
-        vids = v.getIDList()
-        pids = p.getIDList() if with_persons else ()
-        nveh = len(vids)
-        xy = np.array([v.getPosition(i) for i in vids] + [p.getPosition(i) for i in pids], dtype=float)
-        xy = xy.reshape(nveh + len(pids), 2)
-
-        def col(getter_v, getter_p=None) -> np.ndarray:
-            values = [getter_v(i) for i in vids]
-            if getter_p is not None:
-                values += [getter_p(i) for i in pids]
-            else:
-                values += [0.0] * len(pids)
-            return np.array(values, dtype=float)
-
-        angle, speed, accel = col(v.getAngle, p.getAngle), col(v.getSpeed, p.getSpeed), col(v.getAcceleration)
-        length, width = col(v.getLength, p.getLength), col(v.getWidth, p.getWidth)
-        lane_pos = col(v.getLanePosition, p.getLanePosition)
-        lanes = [v.getLaneID(i) for i in vids] + [p.getLaneID(i) for i in pids]
-        signals = np.array([v.getSignals(i) for i in vids] + [0] * len(pids), dtype=int)
-        kind = np.array([_vclass_kind(v.getVehicleClass(i)) for i in vids] + [Kind.PEDESTRIAN] * len(pids), dtype=int)
-        # a vehicle given parameters of its own (set_driver) has SUMO's singular type "<type>@<id>"
-        is_cav = np.array([v.getTypeID(i).partition("@")[0] in self._cav_types for i in vids] + [False] * len(pids),
-                          dtype=bool)
+        g = self._get if self._get is not None else self._bind_getters()
+        vids = g.vehicle_ids()
+        pids = g.person_ids() if with_persons else ()
+        nveh, n = len(vids), len(vids) + len(pids)
+        st_v, st_p = self._static_vehicle, self._static_person
+        if any(i not in st_v for i in vids) or any(i not in st_p for i in pids):
+            self._static(vids, pids)
+            st_v, st_p = self._static_vehicle, self._static_person  # _static may have pruned into new dicts
+        statics = [st_v[i] for i in vids] + [st_p[i] for i in pids]  # (length, width, kind, is_cav)
+        xy = np.array(list(map(g.v_position, vids)) + list(map(g.p_position, pids)), dtype=float).reshape(n, 2)
+        angle = np.array(list(map(g.v_angle, vids)) + list(map(g.p_angle, pids)), dtype=float)
+        speed = np.array(list(map(g.v_speed, vids)) + list(map(g.p_speed, pids)), dtype=float)
+        accel = np.array(list(map(g.v_accel, vids)) + [0.0] * len(pids), dtype=float)
+        lane_pos = np.array(list(map(g.v_lane_pos, vids)) + list(map(g.p_lane_pos, pids)), dtype=float)
+        lanes = tuple(map(g.v_lane, vids)) + tuple(map(g.p_lane, pids))
+        signals = np.array(list(map(g.v_signals, vids)) + [0] * len(pids), dtype=int)
+        length = np.array([a[0] for a in statics], dtype=float)
+        width = np.array([a[1] for a in statics], dtype=float)
+        kind = np.array([a[2] for a in statics], dtype=int)
+        is_cav = np.array([a[3] for a in statics], dtype=bool)
         heading = sumo_angle_to_heading(angle)
         # SUMO places vehicles by their front bumper and persons by their centre.
         if nveh:
             xy[:nveh] = front_to_centre(xy[:nveh], heading[:nveh], length[:nveh])
-        return RoadUsers(
-            time_s=self.time_s, ids=tuple(vids) + tuple(pids), kind=kind, is_cav=is_cav, xy=xy,
+        return RoadUsers.made(
+            time_s=g.time(), ids=tuple(vids) + tuple(pids), kind=kind, is_cav=is_cav, xy=xy,
             heading=heading, speed=speed, accel=accel, length=length, width=width,
-            lane=tuple(lanes), lane_pos=lane_pos, signals=signals,
+            lane=lanes, lane_pos=lane_pos, signals=signals,
         )
 
+    def _static(self, vids: Sequence[str], pids: Sequence[str]) -> None:
+        """Read the lifelong attributes of the road users not read yet: (length, width, kind, is_cav)
+        by id. The calls that could change one (adding or removing a road user, a new driver, a
+        loaded state) forget it."""
+        v, p, st_v, st_p = self.api.vehicle, self.api.person, self._static_vehicle, self._static_person
+        if len(st_v) > 2 * len(vids) + 256 or len(st_p) > 2 * len(pids) + 256:  # drop those long gone
+            keep_v, keep_p = set(vids), set(pids)
+            self._static_vehicle = st_v = {k: a for k, a in st_v.items() if k in keep_v}
+            self._static_person = st_p = {k: a for k, a in st_p.items() if k in keep_p}
+        for i in vids:
+            if i not in st_v:
+                # a vehicle given parameters of its own (set_driver) has SUMO's singular type "<type>@<id>"
+                st_v[i] = (float(v.getLength(i)), float(v.getWidth(i)), int(_vclass_kind(v.getVehicleClass(i))),
+                           v.getTypeID(i).partition("@")[0] in self._cav_types)
+        for i in pids:
+            if i not in st_p:
+                st_p[i] = (float(p.getLength(i)), float(p.getWidth(i)), int(Kind.PEDESTRIAN), False)
+
+    def _forget(self, uid: str | None = None) -> None:
+        """Forget the lifelong attributes read for road user ``uid`` (every one's if None)."""
+        if uid is None:
+            self._static_vehicle.clear()
+            self._static_person.clear()
+        else:
+            self._static_vehicle.pop(uid, None)
+            self._static_person.pop(uid, None)
+
+    def _bind_getters(self) -> "_Getters":
+        self._get = _Getters(self.api)
+        return self._get
 
     # -- named calls: the only code in v2i2v that talks to libsumo -------------------------------
     # Everything else asks the Simulation by what it wants done (take over, set acceleration,
@@ -400,6 +435,7 @@ class Simulation:
         gives it a type of its own, ``"<type>@<vid>"`` (still a CAV in :meth:`road_users`); the
         junction model's parameters cannot be set per vehicle and stay its type's."""
         v = self.api.vehicle
+        self._forget(vid)  # its type becomes "<type>@<vid>"
         v.setImperfection(vid, params.sigma)
         v.setTau(vid, params.tau_s)
         if params.reaction_time_s > 0:
@@ -439,8 +475,8 @@ class Simulation:
         link_of: dict[str, tuple[str, int]] = {}
         for tls in tl.getIDList():
             for i, links in enumerate(tl.getControlledLinks(tls)):
-                for _from, _to, via in links:
-                    link_of[via] = (tls, i)
+                for _from, to, via in links:
+                    link_of[via or to] = (tls, i)  # a crossing's link has no via: key it by the crossing lane
         return link_of
 
     def add_route(self, route_id: str, edges: Sequence[str]) -> None:
@@ -455,6 +491,7 @@ class Simulation:
     def add_vehicle(self, vid: str, route_id: str, type_id: str, depart: str = "now", depart_lane: str = "best",
                     depart_pos: str = "base", depart_speed: str = "max") -> None:
         """Add vehicle ``vid`` on route ``route_id`` (SUMO's depart attributes, as strings)."""
+        self._forget(vid)
         self.api.vehicle.add(vid, route_id, typeID=type_id, depart=depart, departLane=depart_lane,
                              departPos=depart_pos, departSpeed=depart_speed)
 
@@ -462,11 +499,13 @@ class Simulation:
                    speed_mps: float | None = None) -> None:
         """Add a walker ``pid`` along ``edges``; ``depart`` a time [s], or -3 for now (libsumo's
         DEPARTFLAG_NOW); ``speed_mps`` None walks at its type's speed."""
+        self._forget(pid)
         self.api.person.add(pid, edges[0], depart_pos_m, depart=depart, typeID=type_id)
         self.api.person.appendWalkingStage(pid, list(edges), -1, speed=-1 if speed_mps is None else speed_mps)
 
     def remove_vehicle(self, vid: str) -> None:
         """Take vehicle ``vid`` out of the network."""
+        self._forget(vid)
         self.api.vehicle.remove(vid)
 
     def save_state(self, path: Path | str) -> None:
@@ -476,7 +515,33 @@ class Simulation:
 
     def load_state(self, path: Path | str) -> None:
         """Replace the traffic with a saved state (``simulation.loadState``)."""
+        self._forget()
         self.api.simulation.loadState(str(path))
+
+
+class _Getters:
+    """The getters :meth:`Simulation.road_users` calls once per road user and step. Under libsumo,
+    its compiled functions themselves: each public one is a Python wrapper around them, and
+    skipping that wrapper saves a third of each call (the values are the same)."""
+
+    def __init__(self, api: Any) -> None:
+        raw = getattr(api, "_libsumo", None) if getattr(api, "isLibsumo", lambda: False)() else None
+        v, p = api.vehicle, api.person
+
+        def pick(name: str, public: Any) -> Any:
+            return getattr(raw, name, public) if raw is not None else public
+
+        self.vehicle_ids = pick("vehicle_getIDList", v.getIDList)
+        self.person_ids = pick("person_getIDList", p.getIDList)
+        self.time = pick("simulation_getTime", api.simulation.getTime)
+        self.v_position, self.p_position = pick("vehicle_getPosition", v.getPosition), pick("person_getPosition", p.getPosition)
+        self.v_angle, self.p_angle = pick("vehicle_getAngle", v.getAngle), pick("person_getAngle", p.getAngle)
+        self.v_speed, self.p_speed = pick("vehicle_getSpeed", v.getSpeed), pick("person_getSpeed", p.getSpeed)
+        self.v_accel = pick("vehicle_getAcceleration", v.getAcceleration)
+        self.v_lane_pos = pick("vehicle_getLanePosition", v.getLanePosition)
+        self.p_lane_pos = pick("person_getLanePosition", p.getLanePosition)
+        self.v_lane, self.p_lane = pick("vehicle_getLaneID", v.getLaneID), pick("person_getLaneID", p.getLaneID)
+        self.v_signals = pick("vehicle_getSignals", v.getSignals)
 
 
 class _captured_stderr:

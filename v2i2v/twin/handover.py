@@ -50,7 +50,9 @@ class ServiceZone:
 
     def inside(self, xy: np.ndarray) -> np.ndarray:
         """(n,) bool: positions within the service radius."""
-        return np.linalg.norm(np.asarray(xy) - self.centre, axis=-1) <= self.rsu.service_radius_m
+        d = np.asarray(xy) - self.centre
+        # np.linalg.norm's own arithmetic (sqrt of the summed squares), without its overhead
+        return np.sqrt(d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1]) <= self.rsu.service_radius_m
 
     def update(self, users: RoadUsers, sim: Any) -> list[HandoverEvent]:
         """Take over CAVs that entered, hand back those that left (through ``sim``, the
@@ -59,7 +61,7 @@ class ServiceZone:
         now = users.time_s
         inside = self.inside(users.xy) & users.is_cav
         here = set()
-        for i in np.flatnonzero(inside):
+        for i in inside.nonzero()[0].tolist():
             vid = users.ids[i]
             here.add(vid)
             if vid not in self.controlled:

@@ -130,15 +130,25 @@ class LocalTwin:
         for j in views.rsu.nonzero()[0].tolist():
             self.rsu_first_seen.setdefault(ids[j], now)
         self._rsu_buffer.push(detect(users, views.rsu, self.rsu_cfg, self.rng), now)
+        onboard = self.config.onboard
+        # without noise, every CAV's detections and report are plain row subsets: taken in one gather
+        # and sliced (the same values as detect and cav_report, which draw noise CAV by CAV otherwise)
+        batch = _onboard_subsets(users, views.cav, cav_rows) if not onboard.has_noise and cav_ids else None
+        first_seen = self.onboard_first_seen
         for k, cav in enumerate(cav_ids):
             seen = views.cav[k]
             for j in seen.nonzero()[0].tolist():
-                self.onboard_first_seen.setdefault((cav, ids[j]), now)
+                first_seen.setdefault((cav, ids[j]), now)
             buf = self._onboard_buffers.get(cav)
             if buf is None:
-                buf = self._onboard_buffers[cav] = LatencyBuffer(self.config.onboard.latency_s, self.step_length_s)
-            buf.push(detect(users, seen, self.config.onboard, self.rng), now)
-            self.uplink.send(now, cav, "rsu", cav_report(users, cav, seen, self.config.onboard, self.rng, cav_rows[k]))
+                buf = self._onboard_buffers[cav] = LatencyBuffer(onboard.latency_s, self.step_length_s)
+            if batch is not None:
+                detections, report = batch[2 * k], batch[2 * k + 1]
+            else:
+                detections = detect(users, seen, onboard, self.rng)
+                report = cav_report(users, cav, seen, onboard, self.rng, cav_rows[k])
+            buf.push(detections, now)
+            self.uplink.send(now, cav, "rsu", report)
         for cav in set(self._onboard_buffers) - set(cav_ids):
             del self._onboard_buffers[cav]
         if self.fused is not None and len(self.fused):
@@ -154,3 +164,18 @@ class LocalTwin:
         if with_rsu and self._broadcast_view is not None:
             return fuse(own, [self._broadcast_view])
         return own
+
+
+def _onboard_subsets(users: RoadUsers, seen: np.ndarray, cav_rows: Sequence[int]) -> list[RoadUsers]:
+    """Each CAV's noiseless detections (the rows it sees) and uplink report (those and its own row),
+    in users' order, CAV by CAV: [detections 0, report 0, detections 1, ...], as
+    :func:`~v2i2v.perception.detect` and :func:`~v2i2v.perception.cav_report` give them without noise.
+    One gather for all of them, then slices."""
+    report = seen.copy()
+    report[np.arange(len(cav_rows)), cav_rows] = True
+    parts = []
+    for k in range(len(cav_rows)):
+        parts += [seen[k].nonzero()[0], report[k].nonzero()[0]]
+    big = users.subset(np.concatenate(parts))
+    ends = np.cumsum([len(p) for p in parts]).tolist()
+    return [big.rows_between(a, b) for a, b in zip([0] + ends[:-1], ends)]

@@ -77,12 +77,16 @@ def make_algo(config: MAPPOConfig, observation: ObservationConfig, init: Checkpo
 def train(config: MAPPOConfig, sites: Sequence[str], episodes: int, init: Path | None = None,
           env: dict[str, Any] | None = None,
           on_episode: Callable[[dict[str, Any]], None] | None = None,
-          on_update: Callable[[dict[str, Any]], None] | None = None) -> TrainResult:
+          on_update: Callable[[dict[str, Any]], None] | None = None,
+          snapshot: Callable[["TrainResult"], None] | None = None, snapshot_every: int = 10,
+          time_budget_s: float | None = None) -> TrainResult:
     """Fine-tune for ``episodes`` finished episodes on ``sites`` (worker i runs sites[i % len]).
 
     ``env``: EnvConfig overrides (the config's n_cavs_max and max_episode_s, and the init
     checkpoint's codec, are set here). ``on_episode(row)`` after each episode, ``on_update(row)``
-    after each update."""
+    after each update, ``snapshot(result so far)`` after every ``snapshot_every`` updates (so a long
+    run that is stopped keeps its last snapshot). With ``time_budget_s``, training also ends at the
+    first update after that much wall time."""
     if episodes < 1:
         raise ValueError(f"episodes must be at least 1, got {episodes}")
     torch.set_num_threads(config.threads)
@@ -125,13 +129,21 @@ def train(config: MAPPOConfig, sites: Sequence[str], episodes: int, init: Path |
         if on_episode is not None:
             on_episode(row)
 
+    def result() -> TrainResult:
+        return TrainResult(algo=algo, env=env_cfg, sites=list(sites), episodes=list(rows), updates=list(updates),
+                           init=str(init) if init is not None else None,
+                           data_fingerprint=ckpt.data_fingerprint if ckpt is not None else None)
+
+    def done() -> bool:
+        return len(rows) >= episodes or (time_budget_s is not None and time.perf_counter() - start >= time_budget_s)
+
     runner = Runner(list(sites), env_cfg, config.workers, plan)
     try:
-        while len(rows) < episodes:
+        while not done():
             phase, delta = curriculum.phase(len(rows)), curriculum.kl_threshold(len(rows))
             t0 = time.perf_counter()
             batch, stats = runner.collect(algo, config.rollout_steps, sample_gen, config.reward_scale, config.gamma,
-                                          config.gae_lambda, stop=lambda: len(rows) >= episodes, on_episode=finished)
+                                          config.gae_lambda, stop=done, on_episode=finished)
             t1 = time.perf_counter()
             loss: MAPPOLoss = algo.update(batch, delta, update_gen)
             t2 = time.perf_counter()
@@ -147,11 +159,11 @@ def train(config: MAPPOConfig, sites: Sequence[str], episodes: int, init: Path |
             updates.append(row)
             if on_update is not None:
                 on_update(row)
+            if snapshot is not None and len(updates) % snapshot_every == 0:
+                snapshot(result())
     finally:
         runner.close()
-    return TrainResult(algo=algo, env=env_cfg, sites=list(sites), episodes=rows, updates=updates,
-                       init=str(init) if init is not None else None,
-                       data_fingerprint=ckpt.data_fingerprint if ckpt is not None else None)
+    return result()
 
 
 def save(result: TrainResult, path: Path) -> Path:

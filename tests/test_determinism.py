@@ -1,0 +1,259 @@
+"""The hot path's fast code gives the same values as the plain code it replaced (issue 13, section 3):
+each speed-up kept a reference beside it here, and the two must agree bit for bit, on random
+scenes and on real SUMO runs, so that the same seed keeps giving the same passages."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from v2i2v.metrics import geometry
+from v2i2v.metrics.passage import _unique_rows
+from v2i2v.metrics.paths import polyline_path, straight_path
+from v2i2v.metrics.projection import PathSet, project
+from v2i2v.perception import cav_report, detect, onboard_lidar
+from v2i2v.perception.blindness import hidden_foes
+from v2i2v.perception.fusion import fuse_with_times
+from v2i2v.sim.cosim import CoSimulation, RunConfig
+from v2i2v.sim.demand import CAV_TYPE, HDV_TYPE
+from v2i2v.sim.simulation import _vclass_kind
+from v2i2v.twin.local import _onboard_subsets
+from v2i2v.world import Kind, RoadUsers, footprints, front_to_centre, sumo_angle_to_heading, unit_vectors
+
+FIELDS = [f.name for f in dataclasses.fields(RoadUsers)]
+
+
+def assert_same_users(a: RoadUsers, b: RoadUsers) -> None:
+    """Every field equal, arrays bit for bit with the same dtype and shape."""
+    assert set(vars(a)) == set(vars(b)) == set(FIELDS)
+    for name in FIELDS:
+        x, y = getattr(a, name), getattr(b, name)
+        if isinstance(x, np.ndarray):
+            assert isinstance(y, np.ndarray) and x.dtype == y.dtype and x.shape == y.shape, name
+            assert np.array_equal(x, y, equal_nan=True), name
+        else:
+            assert x == y, name
+
+
+def random_users(rng: np.random.Generator, n: int, time_s: float = 0.0, prefix: str = "v") -> RoadUsers:
+    ids = tuple(f"{prefix}{i}" for i in rng.permutation(n).tolist())
+    return RoadUsers(time_s=time_s, ids=ids, kind=rng.integers(0, 4, n), is_cav=rng.random(n) < 0.3,
+                     xy=rng.normal(size=(n, 2)) * 50, heading=rng.uniform(-4, 4, n), speed=rng.uniform(0, 15, n),
+                     accel=rng.normal(size=n), length=rng.uniform(0.3, 12, n), width=rng.uniform(0.3, 2.6, n),
+                     lane=tuple(f"e{i}_0" for i in range(n)), lane_pos=rng.uniform(0, 100, n),
+                     signals=rng.integers(0, 4, n))
+
+
+# -- world: footprints, the SUMO conversion, subsets ---------------------------------------------------
+
+def _footprints_stacked(xy, heading, length, width):  # the formulation before the speed-up
+    c, s = np.cos(heading), np.sin(heading)
+    fwd = np.stack([c, s], axis=-1) * (np.asarray(length)[:, None] / 2)
+    left = np.stack([-s, c], axis=-1) * (np.asarray(width)[:, None] / 2)
+    xy = np.asarray(xy, dtype=float)
+    return np.stack([xy - fwd - left, xy + fwd - left, xy + fwd + left, xy - fwd + left], axis=1)
+
+
+@pytest.mark.parametrize("n", [0, 1, 7, 300])
+def test_footprints_and_front_to_centre_equal_the_stacked_formulas(n):
+    rng = np.random.default_rng(n)
+    xy, h = rng.normal(size=(n, 2)) * 1e3, rng.uniform(-7, 7, n)
+    length, width = rng.uniform(0, 15, n), rng.uniform(0, 3, n)
+    assert np.array_equal(footprints(xy, h, length, width), _footprints_stacked(xy, h, length, width))
+    direction = np.stack([np.cos(h), np.sin(h)], axis=-1)
+    assert np.array_equal(front_to_centre(xy, h, length), xy - direction * (length[..., None] / 2.0))
+    assert np.array_equal(unit_vectors(h), direction)
+
+
+def test_subset_and_row_ranges_equal_a_plain_gather():
+    rng = np.random.default_rng(0)
+    users = random_users(rng, 30)
+    rows = np.sort(rng.choice(30, size=12, replace=False))
+    ref = RoadUsers(time_s=users.time_s, ids=tuple(users.ids[i] for i in rows),
+                    **{k: getattr(users, k)[rows] for k in FIELDS if k not in ("time_s", "ids", "lane")},
+                    lane=tuple(users.lane[i] for i in rows))
+    assert_same_users(users.subset(rows), ref)
+    mask = np.zeros(30, dtype=bool)
+    mask[rows] = True
+    assert_same_users(users.subset(mask), ref)
+    assert_same_users(users.rows_between(4, 17), users.subset(np.arange(4, 17)))
+    bare = dataclasses.replace(users, lane=(), lane_pos=np.zeros(0), signals=np.zeros(0, dtype=int))
+    assert_same_users(bare.subset(rows), dataclasses.replace(ref, lane=(), lane_pos=bare.lane_pos,
+                                                             signals=bare.signals))
+    assert_same_users(bare.rows_between(0, 0), bare.subset(np.zeros(0, dtype=int)))
+
+
+# -- perception and the twin -----------------------------------------------------------------------
+
+def _fuse_reference(rsu, reports):  # the fusion rule, row by row
+    sources = [rsu, *reports]
+    best = {}
+    for s, src in enumerate(sources):
+        for i, vid in enumerate(src.ids):
+            if vid not in best or float(src.time_s) > best[vid][0] + 1e-6:
+                best[vid] = (float(src.time_s), s, i)
+    order = sorted(best)
+    rows = [best[v] for v in order]
+    pick = lambda name: np.array([getattr(sources[s], name)[i] for _, s, i in rows])  # noqa: E731
+    return order, rows, pick
+
+
+def test_fusion_picks_the_freshest_row_of_each_id_as_the_rule_says():
+    rng = np.random.default_rng(1)
+    for trial in range(30):
+        n = int(rng.integers(0, 12))
+        pool = random_users(rng, n + 6)
+        parts = [pool.subset(np.sort(rng.choice(n + 6, size=int(rng.integers(0, n + 6)), replace=False)))
+                 for _ in range(int(rng.integers(1, 5)))]
+        parts = [dataclasses.replace(p, time_s=float(rng.choice([0.0, 0.05, 0.1]))) for p in parts]
+        fused, times = fuse_with_times(parts[0], parts[1:])
+        order, rows, pick = _fuse_reference(parts[0], parts[1:])
+        assert fused.ids == tuple(order)
+        assert np.array_equal(times, np.array([t for t, _, _ in rows], dtype=float).reshape(-1))
+        if order:
+            for name in ("xy", "speed", "heading", "length", "kind", "lane_pos", "signals"):
+                assert np.array_equal(getattr(fused, name), pick(name)), name
+            assert fused.lane == tuple(getattr(parts[s], "lane")[i] for _, s, i in rows)
+
+
+def test_hidden_foes_lists_each_viewers_unseen_ids_sorted():
+    rng = np.random.default_rng(2)
+    for n in (0, 1, 3, 25):
+        ids = tuple(rng.permutation([f"veh{i}" if i % 3 else f"ped.{i}" for i in range(n)]).tolist()) if n else ()
+        users = dataclasses.replace(random_users(rng, n), ids=ids)
+        viewers = rng.choice(n, size=min(n, 5), replace=False) if n else np.zeros(0, dtype=int)
+        vis = rng.random((len(viewers), n)) < 0.5
+        got = hidden_foes(viewers, users, vis)
+        want = {ids[r]: sorted(ids[j] for j in range(n) if not vis[i, j] and j != r) for i, r in enumerate(viewers)}
+        assert got == want and list(got) == list(want)
+
+
+def test_batched_onboard_detections_equal_detect_and_cav_report():
+    rng = np.random.default_rng(3)
+    cfg = onboard_lidar(latency_s=0.0)
+    assert not cfg.has_noise
+    users = random_users(rng, 20)
+    cav_rows = [2, 5, 11]
+    seen = rng.random((3, 20)) < 0.4
+    seen[np.arange(3), cav_rows] = False  # a CAV's LiDAR does not report its carrier
+    seen[1] = False  # one that sees nothing
+    batch = _onboard_subsets(users, seen, cav_rows)
+    for k, row in enumerate(cav_rows):
+        assert_same_users(batch[2 * k], detect(users, seen[k], cfg))
+        assert_same_users(batch[2 * k + 1], cav_report(users, users.ids[row], seen[k], cfg, row=row))
+
+
+# -- metrics -----------------------------------------------------------------------------------------
+
+def test_batched_pair_geometry_equals_one_pair_at_a_time():
+    """Each pair's TTC, gap and overlap do not depend on the others evaluated with it (the batch is
+    only a faster loop), bit for bit, touching and identical boxes included."""
+    rng = np.random.default_rng(4)
+    k = 60
+    fa = footprints(rng.normal(size=(k, 2)) * 8, rng.uniform(-4, 4, k), rng.uniform(0.3, 12, k), rng.uniform(0.3, 3, k))
+    fb = footprints(rng.normal(size=(k, 2)) * 8, rng.uniform(-4, 4, k), rng.uniform(0.3, 12, k), rng.uniform(0.3, 3, k))
+    box = lambda x, y: footprints(np.array([[x, y]]), np.zeros(1), np.full(1, 4.0), np.full(1, 2.0))[0]  # noqa: E731
+    fa[0], fb[0] = box(0, 0), box(0, 0)  # identical
+    fa[1], fb[1] = box(0, 0), box(4, 0)  # touching along an edge
+    fa[2], fb[2] = box(0, 0), box(4, 2)  # touching at a corner
+    va, vb = rng.normal(size=(k, 2)) * 8, rng.normal(size=(k, 2)) * 8
+    va[3] = vb[3]
+    va[4] = vb[4] = 0.0
+    ttc, gap = geometry.pair_ttc_and_gap(fa, va, fb, vb, 10.0)
+    overlap, gap2 = geometry.pair_overlap(fa, fb), geometry.pair_gap(fa, fb)
+    assert overlap[:3].all() and (gap2[:3] == 0).all()
+    for i in range(k):
+        t1, g1 = geometry.pair_ttc_and_gap(fa[i:i + 1], va[i:i + 1], fb[i:i + 1], vb[i:i + 1], 10.0)
+        assert np.array_equal(t1, ttc[i:i + 1]) and np.array_equal(g1, gap[i:i + 1])
+        assert geometry.pair_overlap(fa[i:i + 1], fb[i:i + 1])[0] == overlap[i]
+        assert np.array_equal(geometry.pair_gap(fa[i:i + 1], fb[i:i + 1]), gap2[i:i + 1])
+    assert np.array_equal(gap, gap2)
+
+
+def test_unique_rows_equals_np_unique():
+    rng = np.random.default_rng(5)
+    for n in (1, 5, 40):
+        a, b = rng.integers(0, n, 4), rng.integers(0, n, int(rng.integers(0, 30)))
+        got, want = _unique_rows(a, b, n), np.unique(np.concatenate([a, b]))
+        assert got.dtype == want.dtype and np.array_equal(got, want)
+
+
+def test_a_reused_path_set_projects_exactly_as_a_fresh_one():
+    rng = np.random.default_rng(6)
+    arc = np.stack([np.cos(np.linspace(0, 1.5, 12)), np.sin(np.linspace(0, 1.5, 12))], axis=1) * 20
+    paths = [polyline_path(arc + rng.normal(size=2) * 5) for _ in range(4)] + [straight_path(np.zeros(2), 0.3)]
+    n = len(paths)
+    args = (rng.uniform(0, 20, n), rng.uniform(0, 12, n), rng.uniform(1, 8, n), rng.uniform(0.5, 2.5, n),
+            rng.normal(size=(n, 2)) * 10, rng.uniform(-3, 3, n), 10.0)
+    cached = PathSet.build(paths)
+    assert cached.of(list(paths)) is cached  # the same objects: kept
+    other = list(paths)
+    other[2] = polyline_path(arc)
+    assert cached.of(other) is not cached  # one path changed: rebuilt
+    a, b = project(paths, *args), project(paths, *args, path_set=cached)
+    for f in dataclasses.fields(a):
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        assert np.array_equal(x, y) if isinstance(x, np.ndarray) else x == y, f.name
+
+
+# -- the SUMO snapshot ---------------------------------------------------------------------------
+
+def _road_users_by_getters(sim) -> RoadUsers:
+    """Simulation.road_users as it was: every getter of every road user, every step, through libsumo's
+    public API."""
+    v, p = sim.api.vehicle, sim.api.person
+    vids, pids = v.getIDList(), p.getIDList()
+    nveh = len(vids)
+    xy = np.array([v.getPosition(i) for i in vids] + [p.getPosition(i) for i in pids], dtype=float)
+    xy = xy.reshape(nveh + len(pids), 2)
+
+    def col(getter_v, getter_p=None):
+        return np.array([getter_v(i) for i in vids] + ([getter_p(i) for i in pids] if getter_p else [0.0] * len(pids)),
+                        dtype=float)
+
+    angle, speed, accel = col(v.getAngle, p.getAngle), col(v.getSpeed, p.getSpeed), col(v.getAcceleration)
+    length, width = col(v.getLength, p.getLength), col(v.getWidth, p.getWidth)
+    heading = sumo_angle_to_heading(angle)
+    if nveh:
+        xy[:nveh] = front_to_centre(xy[:nveh], heading[:nveh], length[:nveh])
+    return RoadUsers(
+        time_s=float(sim.api.simulation.getTime()), ids=tuple(vids) + tuple(pids),
+        kind=np.array([_vclass_kind(v.getVehicleClass(i)) for i in vids] + [Kind.PEDESTRIAN] * len(pids), dtype=int),
+        is_cav=np.array([v.getTypeID(i).partition("@")[0] == CAV_TYPE for i in vids] + [False] * len(pids), dtype=bool),
+        xy=xy, heading=heading, speed=speed, accel=accel, length=length, width=width,
+        lane=tuple([v.getLaneID(i) for i in vids] + [p.getLaneID(i) for i in pids]),
+        lane_pos=col(v.getLanePosition, p.getLanePosition),
+        signals=np.array([v.getSignals(i) for i in vids] + [0] * len(pids), dtype=int),
+    )
+
+
+def test_road_users_equals_every_getter_on_a_real_run_and_a_reused_id():
+    """The snapshot reads lifelong attributes once per road user: on a real run (vehicles, bicycles,
+    pedestrians) it equals reading everything every step, and a vehicle id that leaves and comes
+    back as another type is read afresh."""
+    cosim = CoSimulation(RunConfig(site="campus", controller="rule", passages=10**6, seed=0))
+    cosim.start()
+    sim = cosim.sim
+    try:
+        kinds, persons = set(), 0
+        for _ in range(500):
+            cosim.step()
+            assert_same_users(sim.road_users(), _road_users_by_getters(sim))
+            kinds |= set(cosim.users.kind.tolist())
+            persons = max(persons, int((cosim.users.kind == Kind.PEDESTRIAN).sum()))
+        assert Kind.CAR in kinds and persons > 0, "the run should hold cars and pedestrians"
+        cav = next(cosim.users.ids[i] for i in np.flatnonzero(cosim.users.is_cav))
+        sim.add_route("probe_route", sim.route_edges(cav)[sim.route_index(cav):])
+        for type_id, cav_expected in ((CAV_TYPE, True), (HDV_TYPE, False)):
+            sim.add_vehicle("probe", "probe_route", type_id, depart_speed="0")
+            for _ in range(200):
+                sim.step()
+                if "probe" in sim.vehicle_ids():
+                    break
+            users = sim.road_users()
+            assert_same_users(users, _road_users_by_getters(sim))
+            assert bool(users.is_cav[users.ids.index("probe")]) is cav_expected
+            sim.remove_vehicle("probe")
+            sim.step()
+    finally:
+        cosim.close()
