@@ -113,8 +113,10 @@ def test_the_console_table_fits_80_columns_and_names_unfinished_runs():
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_an_interrupted_batch_writes_its_tables_and_the_rerun_completes_it(tmp_path, sig):
     out = tmp_path / "eval"
-    proc = subprocess.Popen(V2I2V + evaluate_args(out), cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            text=True)
+    # 12 passages a job: seed 1 still has 11 to go when its first is journaled, so the signal finds
+    # it running even on a loaded machine (with 4, the batch sometimes finished first)
+    proc = subprocess.Popen(V2I2V + evaluate_args(out, passages="12"), cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
     # seed 0 done, seed 1 under way with a passage journaled: stop the batch
     wait_for(lambda: (seed_folder(out, 0) / "summary.json").exists() and journal_lines(seed_folder(out, 1)) >= 1, proc)
     proc.send_signal(sig)
@@ -123,21 +125,21 @@ def test_an_interrupted_batch_writes_its_tables_and_the_rerun_completes_it(tmp_p
     runs = pd.read_csv(out / "runs.csv")
     assert list(runs["status"]) == ["finished", "interrupted"], output
     table = pd.read_csv(out / "table.csv")
-    assert list(table["runs"]) == [1] and list(table["unfinished"]) == [1] and list(table["passages"]) == [4]
+    assert list(table["runs"]) == [1] and list(table["unfinished"]) == [1] and list(table["passages"]) == [12]
     assert set(pd.read_parquet(out / "passages.parquet")["seed"]) == {0}
     assert "campus/rule/delay0.05-loss0/seed1: interrupted" in output
     assert json.loads((out / "evaluate.json").read_text())["stopped_by"] == sig.name
     kept = (seed_folder(out, 0) / "summary.json").stat().st_mtime_ns
 
-    res = CliRunner().invoke(app, evaluate_args(out))  # the same command again
+    res = CliRunner().invoke(app, evaluate_args(out, passages="12"))  # the same command again
     assert res.exit_code == 0, res.output
     assert "1 finished before (skipped), 1 to run" in res.output
     assert (seed_folder(out, 0) / "summary.json").stat().st_mtime_ns == kept
     summary = json.loads((seed_folder(out, 1) / "summary.json").read_text())
-    assert summary["passages"] == 4 and summary["resumed"]["reproduced"] is True
+    assert summary["passages"] == 12 and summary["resumed"]["reproduced"] is True
     assert summary["resumed"]["journaled_passages"] >= 1
     table = pd.read_csv(out / "table.csv")
-    assert list(table["runs"]) == [2] and list(table["unfinished"]) == [0] and list(table["passages"]) == [8]
+    assert list(table["runs"]) == [2] and list(table["unfinished"]) == [0] and list(table["passages"]) == [24]
 
 
 def test_a_killed_worker_is_retried_once_and_the_other_job_survives(tmp_path):

@@ -61,10 +61,11 @@ class FCFSConfig:
     ped_min_speed_mps: float = 0.5  # slowest walking speed assumed for a moving pedestrian [m/s]
     ped_standing_mps: float = 0.2  # slower, a pedestrian on a crossing may go either way: holds all of it [m/s]
     lane_change_s: float = 3.0  # a lane change takes this long (3.25 m at SUMO's 1 m/s lateral speed) [s]
-    # A lane that ends is left in its last stretch this long; the default, as soon as a safe gap opens
-    # (hyogo, 200 passages: 36 of 38 commanded lane changes complete under the RSU, against 4 of 37
-    # within 45 m: its zone covers only the first 20 m of the 60 m acceleration lane) [m]
-    lane_change_within_m: float = math.inf
+    # A lane that ends is left in its last stretch this long; the default, longer than any lane: as
+    # soon as a safe gap opens (hyogo, 200 passages: 36 of 38 commanded lane changes complete under
+    # the RSU, against 4 of 37 within 45 m: its zone covers only the first 20 m of the 60 m
+    # acceleration lane) [m]
+    lane_change_within_m: float = 1000.0
     hdv_exit_accel_mps2: float = 1.0  # acceleration assumed when predicting when an HDV clears an area [m/s^2]
     # An HDV's turn signal, as the RSU's camera sees it, narrows the movements it may make: this close
     # to its stop line a driver who turns signals it (SUMO's drivers from 7 s at the limit ahead; Japan's
