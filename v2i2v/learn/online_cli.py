@@ -1,8 +1,9 @@
 """``v2i2v train online``: fine-tune the RSU's joint policy with MAPPO (paper Algorithm 2).
 
 ``v2i2v train online --init checkpoints/offline.pt --sites campus --episodes E --out
-checkpoints/online.pt --workers W`` writes the checkpoint (algorithm ``mappo``; the ``policy``
-controller runs its actor), ``<stem>.episodes.csv`` (one row per episode: return, end, success
+checkpoints/online.pt --workers W`` (the paper's ablations: ``--no-pretrain``, from scratch and
+no ``--init``; ``--no-attention``, the MLP + mean pooling encoder) writes the checkpoint
+(algorithm ``mappo``; the ``policy`` controller runs its actor), ``<stem>.episodes.csv`` (one row per episode: return, end, success
 rate, phase, KL, learning rates, reward terms), ``<stem>.updates.csv`` (losses and where the time
 went, per update) and ``<stem>.curves.png`` (average reward and success rate against episodes).
 The command function is registered on the ``train`` sub-app by :mod:`v2i2v.learn.train_cli`.
@@ -34,6 +35,8 @@ def online(
     rollout_steps: Optional[int] = typer.Option(None, "--rollout-steps", help="Decisions collected per update."),
     max_episode_s: Optional[float] = typer.Option(None, "--max-episode-s", help="Time limit of an episode [s]."),
     minutes: Optional[float] = typer.Option(None, "--minutes", help="Wall-time budget: stop at the first update after this many minutes (default: none)."),
+    no_pretrain: bool = typer.Option(False, "--no-pretrain", help="Online only: the actor starts from scratch (the paper's ablation; no --init)."),
+    no_attention: bool = typer.Option(False, "--no-attention", help="The per-token MLP + mean pooling encoder (the paper's ablation); an --init checkpoint must be a no-attention one."),
 ) -> None:
     """Online fine-tuning with attention MAPPO, the curriculum, the adaptive KL threshold and learning rate."""
     from rich.console import Console
@@ -47,8 +50,12 @@ def online(
     console = Console()
     site_list = [s.strip() for s in sites.split(",") if s.strip()]
     try:
+        if no_pretrain and init is not None:
+            raise ValueError(f"--no-pretrain trains the actor from scratch, --init {init} would start it from "
+                             "an offline checkpoint: give one of them")
         cfg = load_config(config, preset).replace(seed=seed, threads=threads, workers=workers,
-                                                   rollout_steps=rollout_steps, max_episode_s=max_episode_s)
+                                                   rollout_steps=rollout_steps, max_episode_s=max_episode_s,
+                                                   attention=False if no_attention else None)
         if not site_list:
             raise ValueError("--sites names no site")
         if episodes < 1:
@@ -61,7 +68,8 @@ def online(
         _fail(str(exc))
         return
     console.print(f"MAPPO on {', '.join(site_list)}: {episodes} episodes, {cfg.workers} worker(s); encoder hidden "
-                  f"{cfg.hidden}, {cfg.heads} heads, {cfg.layers} layers; {cfg.rollout_steps} decisions per update; "
+                  f"{cfg.hidden}, {cfg.heads} heads, {cfg.layers} layers{'' if cfg.attention else ', no attention'}; "
+                  f"{cfg.rollout_steps} decisions per update; "
                   f"init {init if init is not None else 'none (online only)'}")
     with Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                   TimeRemainingColumn(), console=console) as progress:

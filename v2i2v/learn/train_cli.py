@@ -4,6 +4,9 @@
   the transitions of a recording (``--data`` is a transitions ``.npz`` or a ``v2i2v record`` data
   folder, whose ``transitions.npz`` is built from its recordings when missing or stale); writes the checkpoint, ``<stem>.curves.csv`` (per-epoch losses) and
   ``<stem>.curves.png`` beside it; ``--eval-episodes K`` then measures the normalized return.
+- ``v2i2v train ablations --data data/S --sites campus --episodes E --minutes M --out runs/ablations``:
+  the paper's four variants with the same budget and seed (:mod:`v2i2v.learn.ablations`), their
+  curves on one figure and a table of episodes to convergence.
 - ``v2i2v train evaluate-offline --policy P --data D --site S --episodes K [--reference random|zero]``:
   the normalized return of a checkpoint, D4RL's score (:mod:`v2i2v.learn.normalized`).
 """
@@ -59,6 +62,7 @@ def offline(
     batch_size: Optional[int] = typer.Option(None, "--batch-size", help="Transitions per gradient step."),
     steps_per_epoch: Optional[int] = typer.Option(None, "--steps-per-epoch", help="Gradient steps per epoch (default: len(data) / batch)."),
     mixed_buffer: bool = typer.Option(False, "--mixed-buffer", help="Pool the manoeuvre sub-buffers (the paper's ablation)."),
+    no_attention: bool = typer.Option(False, "--no-attention", help="The per-token MLP + mean pooling encoder (the paper's ablation)."),
     seed: Optional[int] = typer.Option(None, "--seed", help="Seed of initialisation and sampling."),
     threads: Optional[int] = typer.Option(None, "--threads", help="Torch CPU threads (default: the config's, 1)."),
     eval_episodes: int = typer.Option(0, "--eval-episodes", help="Then drive K env episodes and report the normalized return."),
@@ -75,7 +79,8 @@ def offline(
     try:
         cfg = load_config(config, preset).replace(epochs=epochs, batch_size=batch_size, seed=seed, threads=threads,
                                                    steps_per_epoch=steps_per_epoch,
-                                                   mixed_buffer=True if mixed_buffer else None)
+                                                   mixed_buffer=True if mixed_buffer else None,
+                                                   attention=False if no_attention else None)
         transitions = load_transitions(data, site, console)
         if out.exists() and out.is_dir():
             raise ValueError(f"--out {out} is a folder, not a checkpoint file")
@@ -84,7 +89,7 @@ def offline(
         return
     console.print(f"{len(transitions)} transitions from {data} ({transitions.tokens.shape[1]} tokens x "
                   f"{transitions.tokens.shape[2]} features); encoder hidden {cfg.hidden}, {cfg.heads} heads, "
-                  f"{cfg.layers} layers; batch {cfg.batch_size}; {cfg.epochs} epochs; "
+                  f"{cfg.layers} layers{'' if cfg.attention else ', no attention'}; batch {cfg.batch_size}; {cfg.epochs} epochs; "
                   f"{'mixed buffer' if cfg.mixed_buffer else 'balanced manoeuvre sub-buffers'}")
     with Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                   TimeRemainingColumn(), console=console) as progress:
@@ -158,6 +163,92 @@ def _evaluate(policy: Path, transitions, site: Optional[str], episodes: int, see
     out = policy.with_suffix(".normalized.json")
     out.write_text(json.dumps({**result.__dict__, "site": site}, indent=2))
     console.print(f"written to {out}")
+
+
+@app.command()
+def ablations(
+    data: Path = typer.Option(..., "--data", help="Data folder of `v2i2v record` or a transitions .npz (the offline stages')."),
+    sites: str = typer.Option("campus", "--sites", help="Online training sites, comma-separated."),
+    episodes: int = typer.Option(300, "--episodes", help="Online episodes per variant."),
+    minutes: Optional[float] = typer.Option(None, "--minutes", help="Online wall-time budget per variant: stop at the first update after it (default: none)."),
+    offline_epochs: Optional[int] = typer.Option(None, "--offline-epochs", help="Offline passes over the data per pretrained variant (default: the config's)."),
+    offline_steps: Optional[int] = typer.Option(None, "--offline-steps", help="Offline gradient steps per epoch (default: len(data) / batch)."),
+    seed: Optional[int] = typer.Option(None, "--seed", help="Seed of every variant, offline and online."),
+    out: Path = typer.Option(Path("runs/ablations"), "--out", help="Folder: one subfolder per variant, the figure and the table."),
+    preset: str = typer.Option("cpu", "--preset", help="Named size of both stages: cpu (default) or paper."),
+    offline_config: Optional[Path] = typer.Option(None, "--offline-config", help="YAML overrides of the CQL + BC config."),
+    online_config: Optional[Path] = typer.Option(None, "--online-config", help="YAML overrides of the MAPPO config."),
+    workers: Optional[int] = typer.Option(None, "--workers", help="Rollout worker processes (0: in this process; default: the config's, 1)."),
+    threads: Optional[int] = typer.Option(None, "--threads", help="Torch CPU threads per process (default: the configs', 1)."),
+    converged_at: float = typer.Option(0.8, "--converged-at", help="Success rate of convergence (moving, over the config's success_window)."),
+    variants: str = typer.Option(",".join(("full", "online-only", "no-attention", "mixed-buffer")), "--variants",
+                                 help="Variants to train, comma-separated."),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Train every variant again, even a finished one."),
+    site: Optional[str] = typer.Option(None, "--site", help="Site of the data's recordings (default: the data's)."),
+) -> None:
+    """The paper's ablations: full, online-only, no-attention and mixed-buffer, with the same budget and seed."""
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from v2i2v.config import ConfigError
+    from v2i2v.learn import ablations as abl
+    from v2i2v.learn.checkpoint import CheckpointError
+    from v2i2v.learn.cql_bc.config import load_config as load_offline
+    from v2i2v.learn.mappo.config import load_config as load_online
+
+    console = Console()
+    try:
+        if out.exists() and not out.is_dir():
+            raise ValueError(f"--out {out} is a file, not a folder")
+        offline_cfg = load_offline(offline_config, preset).replace(
+            epochs=offline_epochs, steps_per_epoch=offline_steps, seed=seed, threads=threads)
+        online_cfg = load_online(online_config, preset).replace(seed=seed, threads=threads, workers=workers)
+        plan = abl.Plan(offline=offline_cfg, online=online_cfg, sites=tuple(s.strip() for s in sites.split(",") if s.strip()),
+                        episodes=episodes, minutes=minutes, converged_at=converged_at,
+                        variants=tuple(v.strip() for v in variants.split(",") if v.strip()))
+        transitions = load_transitions(data, site, console)
+    except (ValueError, ConfigError, FileNotFoundError) as exc:
+        _fail(str(exc).replace("minutes must", "--minutes must").replace("episodes must", "--episodes must")
+              .replace("the convergence level", "--converged-at"))
+        return
+    pretrained = [v for v in plan.variants if abl.VARIANTS[v].pretrain]
+    steps = offline_cfg.steps_per_epoch or max(1, len(transitions) // offline_cfg.batch_size)
+    console.print(f"ablations {', '.join(plan.variants)} into {out}: offline {offline_cfg.epochs} epochs x ~{steps} "
+                  f"steps on {len(transitions)} transitions ({len(pretrained)} variant(s)); online "
+                  f"{episodes} episodes{f' or {minutes:g} min' if minutes is not None else ''} on "
+                  f"{', '.join(plan.sites)} per variant; seed {online_cfg.seed}")
+    with Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                  console=console) as progress:
+        tasks: dict[str, int] = {}
+        reused_ones: set[str] = set()
+
+        def start(name: str, reused: bool) -> None:
+            if reused:
+                reused_ones.add(name)
+            tasks[name] = progress.add_task(f"{name}: {'finished before, reused' if reused else 'starting'}",
+                                            total=episodes, completed=episodes if reused else 0)
+
+        def offline_step(name: str, n: int, total: int) -> None:
+            progress.update(tasks[name], description=f"{name}: offline step {n}/{total}")
+
+        def episode(name: str, row: dict) -> None:
+            progress.update(tasks[name], completed=row["episode"],
+                            description=f"{name}: online ep {row['episode']} return {row['return']:.1f} "
+                                        f"SR {row['success_rate']:.2f} {row['phase']}")
+
+        def done(name: str, row: dict) -> None:
+            progress.update(tasks[name], completed=row["episodes"], total=row["episodes"],
+                            description=f"{name}{' (reused)' if name in reused_ones else ''}: {row['episodes']} "
+                                        f"episodes, {row['wall_min']:.1f} min, final SR {row['final_success_rate']:.2f}, "
+                                        f"converged {row['converged_at_episode']}")
+
+        try:
+            rows = abl.run(plan, transitions, out, overwrite, abl.Callbacks(start, offline_step, episode, done))
+        except (ValueError, CheckpointError, FileNotFoundError) as exc:
+            _fail(str(exc))
+            return
+    console.print(abl.markdown(rows, online_cfg.success_window, converged_at), markup=False, highlight=False)
+    console.print(f"figure {out / 'ablations.png'}; table {out / 'ablations.csv'}, {out / 'ablations.md'}")
 
 
 from v2i2v.learn.online_cli import online as _online  # noqa: E402  (typer only; torch is imported when it runs)
