@@ -12,6 +12,7 @@ import torch
 from typer.testing import CliRunner
 
 from v2i2v.codec.observation import N_FEATURES, ObservationConfig
+from v2i2v.env.reward import RewardConfig
 from v2i2v.learn.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from v2i2v.learn.mappo.config import MAPPOConfig
 from v2i2v.learn.mappo.trainer import load, make_algo, save, train, write_curves
@@ -72,6 +73,22 @@ def test_save_load_round_trip(run, tmp_path):
     mask = torch.ones((1, ckpt.net.max_entities), dtype=torch.bool)
     with torch.no_grad():
         assert torch.equal(ckpt.actor()(tokens, mask), run.algo.actor.eval()(tokens, mask))
+
+
+def test_the_config_reward_weights_the_episodes():
+    """The episodes are scored with ``config.reward`` (alpha_s 0.1 by default, see TRAINING_REWARD),
+    unless ``env`` names a reward: the same episode (no update before it ends) under the paper's
+    alpha_s 2 has a safety term 20 times as large and the same other terms."""
+    cfg = TINY.replace(rollout_steps=100)  # more than the 80 decisions of an 8 s episode
+    assert cfg.reward.alpha_s == pytest.approx(0.1) and cfg.reward.alpha_succ == RewardConfig().alpha_succ
+    ours = train(cfg, ["campus"], 1)
+    paper = train(cfg, ["campus"], 1, env={"reward": RewardConfig()})
+    assert ours.env.reward == cfg.reward and paper.env.reward == RewardConfig()
+    a, b = ours.episodes[0], paper.episodes[0]
+    assert a["decisions"] == b["decisions"] and a["reward/safety"] < 0
+    assert b["reward/safety"] == pytest.approx(20 * a["reward/safety"], rel=1e-6)
+    for term in ("success", "progress", "collision", "smooth"):
+        assert b[f"reward/{term}"] == pytest.approx(a[f"reward/{term}"], abs=1e-9)
 
 
 def _offline(tmp_path, hidden: int = 16):

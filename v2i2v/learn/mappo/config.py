@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from v2i2v.config import ConfigError, from_dict, load_preset
+from v2i2v.env.reward import RewardConfig
 
 
 @dataclass(frozen=True)
@@ -52,6 +53,19 @@ GUIDED = PhaseParams(min_std=0.25, arrival_spread_s=4.5, hdv_density=0.75, carel
 AUTONOMOUS = PhaseParams(min_std=0.1, arrival_spread_s=3.0, hdv_density=1.0, careless_share=None)
 
 
+# The training reward: the paper's terms and coefficients except alpha_s. The safety term is summed every
+# decision (0.1 s here, the paper gives no decision rate) over every pair within 10 m, so at alpha_s 2 it
+# outweighs the once-per-episode success bonus and collision penalty: on campus, autonomous-phase
+# episodes (42 a driver, 7 seeds for each N), SUMO's drivers get every CAV through with no
+# collision at 1-6 CAVs and still return -1004 at 6 CAVs (safety -1246) and -381 at 4, while the
+# offline actor's episodes that end in a collision after ~5 s return -170: the reward ranks crashing
+# early above yielding, and MAPPO learnt accordingly (success 0.36 -> 0.32 over 2,337 episodes).
+# alpha_s 0.1 (1/20) puts the demonstrators' safety total at -3 (1 CAV) to -62 (6 CAVs), under the
+# success bonus, so success + progress - safety ranks yielding first (6 CAVs: +180 against about -5
+# for a crash at 5 s) while a near miss still costs more than a clear passage.
+TRAINING_REWARD = RewardConfig(alpha_s=0.1)
+
+
 @dataclass(frozen=True)
 class MAPPOConfig:
     """Every coefficient of MAPPO fine-tuning, with its unit and default."""
@@ -75,6 +89,7 @@ class MAPPOConfig:
     critic_lr: float = 5e-4  # lambda_0 of the critic, which starts from scratch [-]
     grad_clip: float = 0.5  # max global norm of each network's gradient (0: none), PPO's usual [-]
     reward_scale: float = 0.1  # rewards times this for the critic (success 100 -> 10) [-]
+    reward: RewardConfig = TRAINING_REWARD  # the episodes' reward weights (see TRAINING_REWARD for why)
     # curriculum (eq. 24), in episodes: exploration before T_1, guided before T_2, then autonomous
     t1_episodes: int = 100  # T_1 [episodes]
     t2_episodes: int = 250  # T_2, near the paper's ~250 episodes to convergence [episodes]

@@ -83,7 +83,7 @@ def train(config: MAPPOConfig, sites: Sequence[str], episodes: int, init: Path |
     """Fine-tune for ``episodes`` finished episodes on ``sites`` (worker i runs sites[i % len]).
 
     ``env``: EnvConfig overrides (the config's n_cavs_max and max_episode_s, and the init
-    checkpoint's codec, are set here). ``on_episode(row)`` after each episode, ``on_update(row)``
+    checkpoint's codec, are set here; its ``reward`` is ``config.reward`` unless ``env`` gives one). ``on_episode(row)`` after each episode, ``on_update(row)``
     after each update, ``snapshot(result so far)`` after every ``snapshot_every`` updates (so a long
     run that is stopped keeps its last snapshot). With ``time_budget_s``, training also ends at the
     first update after that much wall time."""
@@ -94,6 +94,7 @@ def train(config: MAPPOConfig, sites: Sequence[str], episodes: int, init: Path |
     if ckpt is not None:
         check_init(ckpt, config)
     env_kwargs = dict(env or {})
+    env_kwargs.setdefault("reward", config.reward)  # the training reward, unless ``env`` names its own
     if ckpt is not None:
         env_kwargs.update(observation=ckpt.observation, accel_mapping=ckpt.accel_mapping)
     env_cfg = EnvConfig.from_kwargs(**{**env_kwargs, "n_cavs_max": config.n_cavs_max,
