@@ -257,3 +257,183 @@ def test_road_users_equals_every_getter_on_a_real_run_and_a_reused_id():
             sim.step()
     finally:
         cosim.close()
+
+
+# -- the onboard planner, the twin's bookkeeping, the metrics' paths (second round) -----------------
+
+def _project_stacked(line, xy):  # autoware._project before the speed-up: on (n, m, 2) stacks
+    rel = xy[:, None, :] - line.a[None]
+    t = np.clip((rel * line.d[None]).sum(-1) / line.length ** 2, 0.0, 1.0)
+    off = rel - t[..., None] * line.d[None]
+    dist = np.hypot(off[..., 0], off[..., 1])
+    seg = dist.argmin(axis=1)
+    c = np.arange(len(xy))
+    s = line.s0[seg] + t[c, seg] * line.length[seg]
+    lat = np.sign(line.d[seg, 0] * off[c, seg, 1] - line.d[seg, 1] * off[c, seg, 0]) * dist[c, seg]
+    return s, lat, seg
+
+
+def test_planner_projection_on_its_path_line_equals_the_stacked_formulation_bit_for_bit():
+    """Signed zeros included (a point on a segment's start, a line along an axis)."""
+    from v2i2v.controllers.autoware import _PathLine, _project
+
+    rng = np.random.default_rng(7)
+    for trial in range(400):
+        m = int(rng.integers(2, 14))
+        pts = np.cumsum(rng.normal(size=(m, 2)) * 20, axis=0)
+        if trial % 4 == 0:
+            pts[:, 1] = 0.0
+        d = np.diff(pts, axis=0)
+        length = np.hypot(d[:, 0], d[:, 1])
+        a, s0 = pts[:-1], np.concatenate([[0.0], np.cumsum(length)])[:-1]
+        line = _PathLine(a, d, length, s0, np.arctan2(d[:, 1], d[:, 0]), a[:, 0].copy(), a[:, 1].copy(),
+                         d[:, 0].copy(), d[:, 1].copy(), length ** 2)
+        n = int(rng.integers(1, 150))
+        xy = pts[0] + rng.normal(size=(n, 2)) * 40
+        if trial % 3 == 0:
+            xy[: n // 2] = pts[rng.integers(0, m, n // 2)]
+        if trial % 5 == 0:
+            xy[:, 1] = 0.0
+        for got, want in zip(_project(line, xy), _project_stacked(line, xy)):
+            assert got.dtype == want.dtype and got.shape == want.shape
+            assert np.array_equal(got.view(np.int64), want.view(np.int64))
+
+
+def _fuse_rows_reference(sources):  # fuse_with_times' selection before the speed-up, row by row
+    best, offset = {}, 0
+    for src in sources:
+        t = float(src.time_s)
+        for i, vid in enumerate(src.ids, offset):
+            held = best.get(vid)
+            if held is None or t > held[0] + 1e-6:
+                best[vid] = (t, i)
+        offset += len(src)
+    return [best[v] for v in sorted(best)]
+
+
+def test_fusion_row_choice_equals_the_row_by_row_loop_with_repeated_ids():
+    from v2i2v.perception import fusion
+    from v2i2v.perception.detections import TIME_TOLERANCE_S
+
+    assert TIME_TOLERANCE_S == 1e-6
+    rng = np.random.default_rng(9)
+    seen = []
+    original = fusion._concat
+    fusion._concat = lambda parts, time_s, rows=None, ids=None: seen.append((rows, ids)) or original(parts, time_s, rows, ids)
+    try:
+        for trial in range(300):
+            pool = random_users(rng, 8)
+            parts = [dataclasses.replace(pool.subset(np.sort(rng.choice(8, size=int(rng.integers(0, 12))))),
+                                         time_s=float(rng.choice([0.0, 0.05, 0.05 + 1e-6, 0.05 + 3e-6, 0.1])))
+                     for _ in range(int(rng.integers(1, 6)))]
+            fused, times = fuse_with_times(parts[0], parts[1:])
+            want = _fuse_rows_reference(parts)
+            rows, _ = seen[-1]
+            assert rows.tolist() == [i for _, i in want]
+            assert times.tolist() == [t for t, _ in want]
+    finally:
+        fusion._concat = original
+
+
+def test_first_seen_bookkeeping_equals_setdefault_in_order():
+    from v2i2v.twin.local import _first_seen
+
+    rng = np.random.default_rng(10)
+    ref, got, known = {}, {}, {}
+    ref_rsu, got_rsu = {}, {}
+    for step in range(200):
+        now = step * 0.1
+        ids = [f"u{i}" for i in rng.choice(40, size=int(rng.integers(0, 20)), replace=False)]
+        for cav in ("c1", "c2"):
+            for u in ids:
+                ref.setdefault((cav, u), now)
+            _first_seen(known.setdefault(cav, set()), ids, got, now, lambda u, cav=cav: (cav, u))
+        for u in ids:
+            ref_rsu.setdefault(u, now)
+        _first_seen(got_rsu, ids, got_rsu, now, lambda u: u)
+    assert list(got.items()) == list(ref.items()) and list(got_rsu.items()) == list(ref_rsu.items())
+
+
+def test_shared_route_paths_equal_a_path_built_for_each_road_user_on_a_real_run():
+    """RoutePaths builds a path once per (lane, route ahead) and shares it; each one equals the path
+    built afresh for that road user."""
+    from v2i2v.metrics.paths import RoutePaths
+
+    cosim = CoSimulation(RunConfig(site="tokushima", controller="rule", passages=10**6, seed=0))
+    cosim.start()
+    try:
+        sim, net = cosim.sim, cosim.site.net
+        shared = RoutePaths(net, sim)
+        compared = 0
+        for step in range(300):
+            cosim.step()
+            users = cosim.users
+            persons = (users.kind == Kind.PEDESTRIAN).tolist()
+            paths = shared.paths_of(list(users.ids), persons, list(users.lane), users.heading.tolist())
+            if step % 10:
+                continue
+            for uid, person, lane, h, path in zip(users.ids, persons, users.lane, users.heading.tolist(), paths):
+                fresh = RoutePaths(net, sim).path(uid, person, lane, h) if lane else None
+                assert (path is None) == (fresh is None), uid
+                if path is not None:
+                    for f in dataclasses.fields(path):
+                        x, y = getattr(path, f.name), getattr(fresh, f.name)
+                        assert np.array_equal(x, y) if isinstance(x, np.ndarray) else x == y, (uid, f.name)
+                    compared += 1
+        assert compared > 100 and len(shared._built) < compared, "paths should be compared, and shared"
+    finally:
+        cosim.close()
+
+
+def test_pet_tracker_reusing_a_standing_footprints_answers_equals_asking_shapely_again():
+    """On a real run (cars standing at the lights, walkers, arrivals and departures)."""
+    from v2i2v.metrics.pet import PetTracker
+    from v2i2v.sites.conflicts import conflict_areas
+
+    cosim = CoSimulation(RunConfig(site="tokushima", controller="rule", passages=10**6, seed=0))
+    cosim.start()
+    try:
+        areas = [a.polygon for a in conflict_areas(cosim.site) if a.kind != "merging"]
+        reusing, asking = PetTracker(areas, 10.0, 0.05), PetTracker(areas, 10.0, 0.05)
+        pets, standing = 0, 0
+        for _ in range(600):
+            cosim.step()
+            users = cosim.users
+            fp = footprints(users.xy, users.heading, users.length, users.width)
+            index = users.index()
+            if reusing._last_fp is not None:  # footprints that stood still since the last step
+                rows = [(index[u], k) for k, u in enumerate(reusing._last_ids) if u in index]
+                standing += sum(bool((fp[r] == reusing._last_fp[k]).all()) for r, k in rows)
+            asking._last_fp = None  # nothing to reuse: every footprint near an area asked of shapely
+            got, want = reusing.update(users, fp, index, users.time_s), asking.update(users, fp, index, users.time_s)
+            assert got == want
+            assert np.array_equal(reusing._last_inside, asking._last_inside)
+            pets += len(got)
+        assert pets > 0 and standing > 100, "the run should give PETs, and standing road users"
+    finally:
+        cosim.close()
+
+
+def test_pet_tracker_reuse_survives_an_empty_network_and_a_changed_footprint():
+    import shapely
+
+    from v2i2v.metrics.pet import PetTracker
+
+    area = [shapely.box(0.0, 0.0, 10.0, 10.0)]
+    reusing, asking = PetTracker(area, 10.0, 0.05), PetTracker(area, 10.0, 0.05)
+    rng = np.random.default_rng(11)
+    last = None
+    for step in range(60):
+        t = step * 0.05
+        if step % 10 == 3:
+            users = RoadUsers.empty(t)
+        elif step % 10 in (4, 5, 6) and last is not None:  # standing still
+            users = dataclasses.replace(last, time_s=t)
+        else:
+            moved = random_users(rng, 3, t)
+            users = dataclasses.replace(moved, xy=moved.xy * 0.2 + 5.0)  # on and around the area
+        last = users if len(users) else last
+        fp = footprints(users.xy, users.heading, users.length, users.width)
+        asking._last_fp = None
+        assert reusing.update(users, fp, users.index(), t) == asking.update(users, fp, users.index(), t)
+        assert np.array_equal(reusing._last_inside, asking._last_inside)

@@ -151,8 +151,10 @@ def footprints(xy: np.ndarray, heading: np.ndarray, length: np.ndarray, width: n
     x, y = xy[..., 0], xy[..., 1]
     rear_x, rear_y, front_x, front_y = x - fx, y - fy, x + fx, y + fy
     out = np.empty(np.broadcast_shapes(x.shape, fx.shape, lx.shape) + (4, 2))
-    out[:, 0, 0], out[:, 0, 1] = rear_x - lx, rear_y - ly
-    out[:, 1, 0], out[:, 1, 1] = front_x - lx, front_y - ly
-    out[:, 2, 0], out[:, 2, 1] = front_x + lx, front_y + ly
-    out[:, 3, 0], out[:, 3, 1] = rear_x + lx, rear_y + ly
+    # each corner written in place (out=): the same sums, without a temporary and its copy
+    sub, add = np.subtract, np.add
+    sub(rear_x, lx, out=out[:, 0, 0]), sub(rear_y, ly, out=out[:, 0, 1])
+    sub(front_x, lx, out=out[:, 1, 0]), sub(front_y, ly, out=out[:, 1, 1])
+    add(front_x, lx, out=out[:, 2, 0]), add(front_y, ly, out=out[:, 2, 1])
+    add(rear_x, lx, out=out[:, 3, 0]), add(rear_y, ly, out=out[:, 3, 1])
     return out

@@ -260,6 +260,12 @@ class _PathLine:
     length: np.ndarray  # (m,) [m]
     s0: np.ndarray  # (m,) path distance of each segment's start [m]
     angle: np.ndarray  # (m,) heading of each segment [rad]
+    # the same, component by component, for _project (fewer numpy calls on its small arrays)
+    ax: np.ndarray  # (m,) a[:, 0]
+    ay: np.ndarray  # (m,) a[:, 1]
+    dx: np.ndarray  # (m,) d[:, 0]
+    dy: np.ndarray  # (m,) d[:, 1]
+    length2: np.ndarray  # (m,) length ** 2
 
 
 @dataclass(frozen=True)
@@ -413,7 +419,9 @@ class OnboardPlanner:
             s0.append(start + cum[keep])
         a_, d_ = np.concatenate(a), np.concatenate(d)
         length = np.hypot(d_[:, 0], d_[:, 1])
-        return _PathLine(a_, d_, length, np.concatenate(s0), np.arctan2(d_[:, 1], d_[:, 0]))
+        return _PathLine(a_, d_, length, np.concatenate(s0), np.arctan2(d_[:, 1], d_[:, 0]),
+                         np.ascontiguousarray(a_[:, 0]), np.ascontiguousarray(a_[:, 1]),
+                         np.ascontiguousarray(d_[:, 0]), np.ascontiguousarray(d_[:, 1]), length ** 2)
 
     def _foe_paths(self, ego: LanePath, lane: str) -> tuple[tuple[LanePath, tuple[_Shared, ...]], ...]:
         """The possible paths of a vehicle on ``lane`` that share conflict areas with ``ego``, with those areas."""
@@ -745,7 +753,7 @@ class OnboardPlanner:
                              np.array([scene.heading[r] for r in rows]), np.array([scene.length[r] for r in rows]),
                              np.array([scene.width[r] for r in rows]))  # (k, 4, 2)
         t = _OUTLINE_T[None, None, :, None]  # (1, 1, q, 1)
-        outline = corners[:, :, None, :] + t * (np.roll(corners, -1, axis=1) - corners)[:, :, None, :]
+        outline = corners[:, :, None, :] + t * (corners[:, _NEXT_CORNER] - corners)[:, :, None, :]  # np.roll(-1), cheaper
         s, lat, _ = _project(line, outline.reshape(-1, 2))  # (k * 4 * q,)
         s, lat = s.reshape(k, -1), lat.reshape(k, -1)
         inside = (np.abs(lat - lat_ego) <= ego_width / 2.0 + margin[:, None]) & (s > s_f)
@@ -1043,19 +1051,23 @@ class OnboardPlanner:
 
 
 _OUTLINE_T = np.linspace(0.0, 1.0, 9, endpoint=False)  # where along each footprint side it is sampled [-]
+_NEXT_CORNER = [1, 2, 3, 0]  # the corner each footprint side runs to
 
 
 def _project(line: _PathLine, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Points ``xy`` (n, 2) on the path line: (path distance [m], signed lateral offset from the
     centreline, positive to its left [m], index of the nearest segment), each (n,)."""
-    rel = xy[:, None, :] - line.a[None]  # (n, m, 2)
-    t = np.clip((rel * line.d[None]).sum(-1) / line.length ** 2, 0.0, 1.0)  # (n, m)
-    off = rel - t[..., None] * line.d[None]
-    dist = np.hypot(off[..., 0], off[..., 1])
+    # component by component, (n, m) each: the same operations on the same values as on (n, m, 2)
+    # stacks (the dot product as numpy's two-term sum computes it, 0 + x*dx + y*dy), in fewer calls
+    xy = np.asarray(xy, dtype=float)
+    rx, ry = xy[:, 0:1] - line.ax, xy[:, 1:2] - line.ay
+    t = np.clip((0.0 + rx * line.dx + ry * line.dy) / line.length2, 0.0, 1.0)  # (n, m)
+    ox, oy = rx - t * line.dx, ry - t * line.dy
+    dist = np.hypot(ox, oy)
     seg = dist.argmin(axis=1)  # (n,)
     c = np.arange(len(xy))
     s = line.s0[seg] + t[c, seg] * line.length[seg]
-    lat = np.sign(line.d[seg, 0] * off[c, seg, 1] - line.d[seg, 1] * off[c, seg, 0]) * dist[c, seg]
+    lat = np.sign(line.dx[seg] * oy[c, seg] - line.dy[seg] * ox[c, seg]) * dist[c, seg]
     return s, lat, seg
 
 

@@ -227,6 +227,8 @@ class PassageTracker:
         self._encounters: set[tuple[str, str]] = set()  # pairs (sorted ids) in a conflict encounter now
         self._last: RoadUsers | None = None  # the previous snapshot (a collided foe may be gone from this one)
         self._path_set: PathSet | None = None  # the paths of the last projection, concatenated
+        # (factor, reverse, lane length) of _path_set's paths, as _projection reads them
+        self._path_columns: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._updates = 0
 
     @property
@@ -332,15 +334,18 @@ class PassageTracker:
         for k in (~known).nonzero()[0].tolist():
             paths[k] = straight_path(users.xy[rows[k]], float(users.heading[rows[k]]))
         length = users.length[rows]
+        # the same paths as the last step's, mostly: their concatenation is kept, and what is read of them
+        path_set = self._path_set.of(paths) if self._path_set is not None else PathSet.build(paths)
+        if path_set is not self._path_set or self._path_columns is None:
+            factor = np.array([p.lane_geom_factor for p in paths])
+            self._path_columns = (factor, np.array([p.reverse for p in paths], dtype=bool),
+                                  np.array([p.lane_length_m for p in paths]) * factor)
+        self._path_set = path_set
+        factor, reverse, lane_len = self._path_columns
         # the front's arc length: SUMO places vehicles by their front bumper, persons by their centre
-        factor = np.array([p.lane_geom_factor for p in paths])
-        reverse = np.array([p.reverse for p in paths], dtype=bool)
-        lane_len = np.array([p.lane_length_m for p in paths]) * factor
         s = users.lane_pos[rows] * factor if len(users.lane_pos) else np.zeros(len(rows))
         s = np.where(reverse, lane_len - s, s) + np.where(is_person, length / 2.0, 0.0)
         s_front0 = np.where(known, s, length / 2.0)  # a straight path's 0 is the centre now
-        # the same paths as the last step's, mostly: their concatenation is kept
-        self._path_set = self._path_set.of(paths) if self._path_set is not None else PathSet.build(paths)
         proj = project(paths, s_front0, users.speed[rows], length, users.width[rows], users.xy[rows],
                        users.heading[rows], self.config.ttc_horizon_s, accel=users.accel[rows],
                        path_set=self._path_set)

@@ -127,6 +127,10 @@ class RoutePaths:
         self.sim = sim
         self.length_m = float(length_m)
         self._cache: dict[str, tuple[tuple[str, bool], Path | None]] = {}
+        # built paths by what they are built from (a person's: its lane and direction; a vehicle's: its
+        # lane and the route edges after it), shared by the road users that have the same: they are
+        # the same path, and building one (shapely's crosswalk test) costs more than a step's metrics
+        self._built: dict[tuple[Any, ...], Path | None] = {}
         self._direction: dict[str, tuple[float, float]] = {}  # lane -> its shape's end minus its start
         self.crosswalks = tuple(
             Crosswalk(lane.getID(), LineString(lane.getShape()).buffer(lane.getWidth() / 2.0, cap_style="flat"))
@@ -193,6 +197,12 @@ class RoutePaths:
         return bool(d[0] * math.cos(heading) + d[1] * math.sin(heading) < 0)
 
     def _person_path(self, lane_id: str, reverse: bool) -> Path | None:
+        key = ("person", lane_id, reverse)
+        if key not in self._built:
+            self._built[key] = self._build_person_path(lane_id, reverse)
+        return self._built[key]
+
+    def _build_person_path(self, lane_id: str, reverse: bool) -> Path | None:
         lane = self._lane(lane_id)
         if lane.getEdge().getFunction() == "walkingarea":
             return None
@@ -206,7 +216,14 @@ class RoutePaths:
     def _vehicle_path(self, vid: str, lane_id: str) -> Path:
         route = self.sim.route_edges(vid)
         index = self.sim.route_index(vid)
-        ahead = list(route[index + 1:]) if index >= 0 else []
+        ahead = tuple(route[index + 1:]) if index >= 0 else ()
+        key = ("vehicle", lane_id, ahead)
+        path = self._built.get(key)
+        if path is None:
+            path = self._built[key] = self._build_vehicle_path(lane_id, list(ahead))
+        return path
+
+    def _build_vehicle_path(self, lane_id: str, ahead: list[str]) -> Path:
         lane = self._lane(lane_id)
         lanes, shapes, total = [lane_id], [np.asarray(lane.getShape(), dtype=float)], _shape_length(lane.getShape())
         current = lane

@@ -45,6 +45,7 @@ class PetTracker:
         # the last step's ids and who was inside each area then, to find the areas that changed
         self._last_ids: tuple[str, ...] = ()
         self._last_inside = np.zeros((len(self._areas), 0), dtype=bool)
+        self._last_fp: np.ndarray | None = None  # the last step's footprints, rows as _last_ids
 
     def __len__(self) -> int:
         return len(self._areas)
@@ -52,17 +53,18 @@ class PetTracker:
     def update(self, users: RoadUsers, fp: np.ndarray, index: dict[str, int], t: float) -> list[tuple[str, str, float]]:
         """Account one snapshot; returns (second user, first user, PET [s]) of every entry that makes one."""
         window, dt = self.window_s, self.step_length_s
-        inside_now = self._inside_areas(fp)  # (areas, n)
+        # each of the last step's users: its row now (-1 gone)
+        cols = np.array([index.get(uid, -1) for uid in self._last_ids]) if len(self._last_ids) else None
+        inside_now = self._inside_areas(fp, cols)  # (areas, n)
         # Only the areas whose occupants changed since the last step have entries or exits to place.
         before = np.zeros_like(inside_now)
         vanished = np.zeros(len(self._areas), dtype=bool)
-        if len(self._last_ids):
-            cols = np.array([index.get(uid, -1) for uid in self._last_ids])
+        if cols is not None:
             kept = cols >= 0
             before[:, cols[kept]] = self._last_inside[:, kept]
             vanished = np.logical_or.reduce(self._last_inside[:, ~kept], axis=1)
         changed = (np.logical_or.reduce(inside_now != before, axis=1) | vanished).nonzero()[0]
-        self._last_ids, self._last_inside = users.ids, inside_now
+        self._last_ids, self._last_inside, self._last_fp = users.ids, inside_now, fp
         lanes = users.lane if users.lane else ("",) * len(users)
         todo = []  # (area, exits, users that left it, users that entered it) with a contact to place
         for a in changed.tolist():
@@ -105,10 +107,12 @@ class PetTracker:
                     pets.append((uid, other, max(t_enter - t_exit, 0.0)))
         return pets
 
-    def _inside_areas(self, fp: np.ndarray) -> np.ndarray:
+    def _inside_areas(self, fp: np.ndarray, cols: np.ndarray | None = None) -> np.ndarray:
         """(areas, n) bool, footprint j intersects conflict area a (touching counts), as shapely decides.
 
-        Bounding boxes rule out most pairs; shapely's exact predicate decides the rest.
+        Bounding boxes rule out most pairs; shapely's exact predicate decides the rest. ``cols``: the
+        row now of each of the last call's footprints (-1 gone); one that has not moved (a standing
+        car) has the answers it had (the same footprint, the same predicate), not asked again.
         """
         # (n, 2) footprint bounds: the corners' min and max, pairwise (a reduction over the short
         # middle axis costs several times more)
@@ -118,6 +122,14 @@ class PetTracker:
         near = ((lo[None, :, 0] <= b[:, None, 2]) & (hi[None, :, 0] >= b[:, None, 0])
                 & (lo[None, :, 1] <= b[:, None, 3]) & (hi[None, :, 1] >= b[:, None, 1]))  # (areas, n)
         inside = np.zeros_like(near)
+        last = self._last_fp
+        if cols is not None and last is not None and len(last) == len(cols):
+            was = (cols >= 0).nonzero()[0]  # rows of the last call
+            now = cols[was]
+            same = (fp[now] == last[was]).reshape(len(was), 8).all(axis=1)  # (the 4 corners, x and y)
+            if same.any():
+                inside[:, now[same]] = self._last_inside[:, was[same]]
+                near[:, now[same]] = False  # decided
         a, j = near.nonzero()
         if len(a):
             inside[a, j] = shapely.intersects(self._areas[a], shapely.polygons(fp[j]))

@@ -26,13 +26,30 @@ def fuse_with_times(rsu_detections: RoadUsers, reports: Sequence[RoadUsers]) -> 
     sources = [rsu_detections, *reports]
     best: dict[str, tuple[float, int]] = {}  # id -> (time, row in the concatenation)
     offset = 0
+    held_times: list[float] = []  # the times of the sources that gave rows to best
     for src in sources:
         t = float(src.time_s)
-        for i, vid in enumerate(src.ids, offset):
-            held = best.get(vid)
-            if held is None or t > held[0] + TIME_TOLERANCE_S:
-                best[vid] = (t, i)
-        offset += len(src)
+        n = len(src)
+        if n:
+            # Every row of a source has its time: where it is fresher than every row held, or not
+            # fresher than any (x + tol grows with x), the rule takes all of its rows, or only its new
+            # ids, in one dict update (the common cases); otherwise row by row.
+            # (an id twice in one source keeps its first row: row by row)
+            rows = zip([t] * n, range(offset, offset + n))
+            unique = len(set(src.ids)) == n
+            if unique and (not best or t > max(held_times) + TIME_TOLERANCE_S):
+                best.update(zip(src.ids, rows))
+            elif unique and t <= min(held_times) + TIME_TOLERANCE_S:
+                fresh = dict(zip(src.ids, rows))
+                fresh.update(best)
+                best = fresh
+            else:
+                for i, vid in enumerate(src.ids, offset):
+                    held = best.get(vid)
+                    if held is None or t > held[0] + TIME_TOLERANCE_S:
+                        best[vid] = (t, i)
+            held_times.append(t)
+        offset += n
     order = sorted(best)
     chosen = [best[v] for v in order]
     rows = np.array([c[1] for c in chosen], dtype=int)

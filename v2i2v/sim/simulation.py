@@ -162,6 +162,9 @@ class Simulation:
         self._get: _Getters | None = None  # the per-road-user getters of road_users(), bound at its first call
         self._static_vehicle: dict[str, tuple[float, float, int, bool]] = {}  # see _static
         self._static_person: dict[str, tuple[float, float, int, bool]] = {}
+        # (vehicle ids, person ids, length, width, kind, is_cav) of the last road_users() call: the columns
+        # of the lifelong attributes, kept while the same road users are in the network
+        self._static_columns: tuple[Any, ...] | None = None
 
     @property
     def step_length_s(self) -> float:
@@ -289,11 +292,18 @@ class Simulation:
         vids = g.vehicle_ids()
         pids = g.person_ids() if with_persons else ()
         nveh, n = len(vids), len(vids) + len(pids)
-        st_v, st_p = self._static_vehicle, self._static_person
-        if any(i not in st_v for i in vids) or any(i not in st_p for i in pids):
-            self._static(vids, pids)
-            st_v, st_p = self._static_vehicle, self._static_person  # _static may have pruned into new dicts
-        statics = [st_v[i] for i in vids] + [st_p[i] for i in pids]  # (length, width, kind, is_cav)
+        columns = self._static_columns
+        if columns is None or columns[0] != vids or columns[1] != pids:  # else the same road users as the last call's
+            st_v, st_p = self._static_vehicle, self._static_person
+            if any(i not in st_v for i in vids) or any(i not in st_p for i in pids):
+                self._static(vids, pids)
+                st_v, st_p = self._static_vehicle, self._static_person  # _static may have pruned into new dicts
+            statics = [st_v[i] for i in vids] + [st_p[i] for i in pids]  # (length, width, kind, is_cav)
+            columns = self._static_columns = (
+                vids, pids, np.array([a[0] for a in statics], dtype=float), np.array([a[1] for a in statics], dtype=float),
+                np.array([a[2] for a in statics], dtype=int), np.array([a[3] for a in statics], dtype=bool))
+        # copies: every snapshot owns its arrays
+        length, width, kind, is_cav = columns[2].copy(), columns[3].copy(), columns[4].copy(), columns[5].copy()
         xy = np.array(list(map(g.v_position, vids)) + list(map(g.p_position, pids)), dtype=float).reshape(n, 2)
         angle = np.array(list(map(g.v_angle, vids)) + list(map(g.p_angle, pids)), dtype=float)
         speed = np.array(list(map(g.v_speed, vids)) + list(map(g.p_speed, pids)), dtype=float)
@@ -301,10 +311,6 @@ class Simulation:
         lane_pos = np.array(list(map(g.v_lane_pos, vids)) + list(map(g.p_lane_pos, pids)), dtype=float)
         lanes = tuple(map(g.v_lane, vids)) + tuple(map(g.p_lane, pids))
         signals = np.array(list(map(g.v_signals, vids)) + [0] * len(pids), dtype=int)
-        length = np.array([a[0] for a in statics], dtype=float)
-        width = np.array([a[1] for a in statics], dtype=float)
-        kind = np.array([a[2] for a in statics], dtype=int)
-        is_cav = np.array([a[3] for a in statics], dtype=bool)
         heading = sumo_angle_to_heading(angle)
         # SUMO places vehicles by their front bumper and persons by their centre.
         if nveh:
@@ -335,6 +341,7 @@ class Simulation:
 
     def _forget(self, uid: str | None = None) -> None:
         """Forget the lifelong attributes read for road user ``uid`` (every one's if None)."""
+        self._static_columns = None
         if uid is None:
             self._static_vehicle.clear()
             self._static_person.clear()

@@ -17,8 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from typing import Sequence
-from typing import Any
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -85,6 +84,7 @@ class LocalTwin:
         self._ticks = 0
         self.rsu_first_seen: dict[str, float] = {}  # road user id -> first time the RSU saw it [s]
         self.onboard_first_seen: dict[tuple[str, str], float] = {}  # (CAV, road user) -> first time [s]
+        self._onboard_seen: dict[str, set[str]] = {}  # CAV -> the road users in onboard_first_seen for it
         self.fused: RoadUsers = RoadUsers.empty()
         self.fused_state_s = 0.0  # time of the oldest detection in ``fused`` [s]
         self.now = 0.0
@@ -127,18 +127,20 @@ class LocalTwin:
         hdv_ids = [h for h in hdv_ids if h in index]
         views = self.perception.sense(users, cav_ids=cav_ids, hdv_ids=hdv_ids)
         ids = users.ids
-        for j in views.rsu.nonzero()[0].tolist():
-            self.rsu_first_seen.setdefault(ids[j], now)
+        ids_array = np.array([*ids, None], dtype=object)[:-1]  # (a None keeps it 1-D)
+        _first_seen(self.rsu_first_seen, ids_array[views.rsu].tolist(), self.rsu_first_seen, now, lambda u: u)
         self._rsu_buffer.push(detect(users, views.rsu, self.rsu_cfg, self.rng), now)
         onboard = self.config.onboard
         # without noise, every CAV's detections and report are plain row subsets: taken in one gather
         # and sliced (the same values as detect and cav_report, which draw noise CAV by CAV otherwise)
         batch = _onboard_subsets(users, views.cav, cav_rows) if not onboard.has_noise and cav_ids else None
-        first_seen = self.onboard_first_seen
+        first_seen, known = self.onboard_first_seen, self._onboard_seen
         for k, cav in enumerate(cav_ids):
             seen = views.cav[k]
-            for j in seen.nonzero()[0].tolist():
-                first_seen.setdefault((cav, ids[j]), now)
+            mine = known.get(cav)
+            if mine is None:
+                mine = known[cav] = set()
+            _first_seen(mine, ids_array[seen].tolist(), first_seen, now, lambda u, cav=cav: (cav, u))
             buf = self._onboard_buffers.get(cav)
             if buf is None:
                 buf = self._onboard_buffers[cav] = LatencyBuffer(onboard.latency_s, self.step_length_s)
@@ -164,6 +166,19 @@ class LocalTwin:
         if with_rsu and self._broadcast_view is not None:
             return fuse(own, [self._broadcast_view])
         return own
+
+
+def _first_seen(known: Any, seen: list[str], first: dict[Any, float], now: float, key: Callable[[str], Any]) -> None:
+    """``first.setdefault(key(u), now)`` for each road user ``u`` in ``seen``, in order, where ``known``
+    (a set or dict) holds those already recorded (added to it if a set): the common case, nothing
+    new, costs one set difference instead of a dictionary look-up per road user."""
+    if not seen or not set(seen).difference(known):
+        return
+    for u in seen:
+        if u not in known:
+            first.setdefault(key(u), now)
+            if isinstance(known, set):
+                known.add(u)
 
 
 def _onboard_subsets(users: RoadUsers, seen: np.ndarray, cav_rows: Sequence[int]) -> list[RoadUsers]:
