@@ -613,3 +613,36 @@ def test_cav_changes_into_a_free_lane_and_waits_for_a_gap(ramp):
         assert blocked["a"].lane_change == 0
         # 10 m before the lane ends it brakes to stop at the end
         assert (blocked["a"].accel_mps2 < -1.0) == expect_braking
+
+
+@pytest.mark.parametrize("rule", [True, False])
+def test_a_vehicle_following_the_cav_into_the_junction_does_not_hold_its_areas(site, rule):
+    """CAV "a" (south to north) has just entered the junction at 2 m/s; an HDV of unknown route
+    follows 8 m behind it, still on the approach, at 8 m/s. Straight on, the HDV can only come to
+    the areas ahead of "a" behind it, so "a" goes on; without the rule "a" yields to its own
+    follower's predicted arrival (and the queue behind it crawls through its green)."""
+    ctrl = controller(site, FCFSConfig(hdv_right_of_way=False, follow_through=rule))
+    ctrl.ctx.cav_routes = {"a": site.route("sn")}
+    path = conflict_map(site).path(ROUTES["sn"], "SC_1")
+    stop_line = path.starts[1]
+    a_lane, a_pos = on_path(site, "sn", "SC_1", stop_line + 4.5 + 0.3)  # the rear just past the stop line
+    assert a_lane.startswith(":")
+    rows = [dict(id="a", lane=a_lane, pos=a_pos, speed=2.0),
+            dict(id="h", lane="SC_1", pos=stop_line - 3.5, speed=8.0, cav=False)]
+    cmds = ctrl.act(snapshot(site, rows), ["a"])
+    waits = cmds["a"].accel_mps2 < 0.0
+    assert waits != rule, (cmds["a"], ctrl.slots.get("a"))
+
+
+@pytest.mark.parametrize("abort", [True, False])
+def test_a_lane_change_under_way_is_called_off_when_a_vehicle_comes_alongside(ramp, abort):
+    """CAV "a" starts into a free target lane; the next decision an HDV has come up beside it there.
+    With the rule it steers back to its own lane's centre; without it, it pushes on into the HDV."""
+    ctrl = FCFSController(FCFSConfig(abort_lane_change=abort))
+    ctrl.reset(ControlContext(site=ramp, step_length_s=DT, cav_routes={"a": ramp.route("r")}))
+    start = ctrl.act(snapshot(ramp, [dict(id="a", lane="acc_0", pos=20.0, speed=10.0)]), ["a"])
+    assert start["a"].lane_change == 1 and start["a"].lateral > 0.0
+    beside = dict(id="h", lane="acc_1", pos=20.5, speed=11.0, cav=False)
+    later = ctrl.act(snapshot(ramp, [dict(id="a", lane="acc_0", pos=21.0, speed=10.0), beside], 0.1), ["a"])
+    assert (later["a"].lane_change == 0) == abort
+    assert (later["a"].lateral <= 0.0) == abort

@@ -20,7 +20,8 @@ route around it; it gets a new slot only when an HDV or a pedestrian takes one
 of its areas while it can still stop (else it stops before the first taken area
 it still can, or goes). HDVs are predicted by the right of way: one that must
 yield to a CAV's movement by the junction's rules, sees the CAV coming and can
-still stop comfortably yields to it; one merging behind a CAV follows it. A CAV
+still stop comfortably yields to it; one merging behind a CAV follows it, and so does one
+behind a CAV on the CAV's own lanes, on into the junction. A CAV
 that has stood inside the junction for a while no longer waits for standing
 vehicles off its way (they wait for it). All times below are seconds from the
 decision.
@@ -66,6 +67,11 @@ class FCFSConfig:
     # the RSU, against 4 of 37 within 45 m: its zone covers only the first 20 m of the 60 m
     # acceleration lane) [m]
     lane_change_within_m: float = 1000.0
+    # A lane change under way is called off (the car steers back to the centre of its own lane, its
+    # centre still in it) when a vehicle on the target lane comes within half the standstill gap of
+    # it, alongside included: SUMO's drivers do not always leave the gap they were given (hyogo,
+    # 100 passages: a ramp CAV pushed on into an HDV beside it). A new start needs a safe gap again.
+    abort_lane_change: bool = True
     hdv_exit_accel_mps2: float = 1.0  # acceleration assumed when predicting when an HDV clears an area [m/s^2]
     # An HDV's turn signal, as the RSU's camera sees it, narrows the movements it may make: this close
     # to its stop line a driver who turns signals it (SUMO's drivers from 7 s at the limit ahead; Japan's
@@ -92,6 +98,10 @@ class FCFSConfig:
     # end than a CAV's front (plus the distance it needs to brake to the CAV's speed) follows it
     # (SUMO's drivers follow the one nearer the merge), so it does not hold the merge against it [m]
     merge_follow_m: float = 1.0
+    # A vehicle behind a CAV on the CAV's own lanes (still on the approach once the CAV has entered
+    # the junction) can only come to the CAV's areas after it: it does not hold them against it.
+    # False: it does (the CAV yields to its own follower's predicted arrival).
+    follow_through: bool = True
     # Deadlock breaker: a CAV standing inside the junction this long no longer waits for vehicles
     # that stand too and are not in its way (their footprint off its movement): they wait for it [s]
     deadlock_s: float = 3.0
@@ -615,7 +625,11 @@ class FCFSController(Controller):
         room = v * self.config.lane_change_s < plan.lane_end - self.config.stop_margin_m or v < 0.1
         due = plan.lane_end <= self.config.lane_change_within_m
         plan.merge = (target, front, lane_pos) if due else None
-        if self._lc.get(plan.vid) == target or (safe and room and due):
+        under_way = self._lc.get(plan.vid) == target
+        if under_way and self.config.abort_lane_change and min(lead_gap, lag_gap) < self.idm.min_gap_m / 2.0:
+            del self._lc[plan.vid]
+            under_way = False
+        if under_way or (safe and room and due):
             self._lc[plan.vid] = target
             plan.lane_change = direction
             if lead_gap < plan.leader_gap:
@@ -780,6 +794,8 @@ class FCFSController(Controller):
         area = self.map.areas[k]
         if plan.stuck and who.speed < 0.1 and not self._in_the_way(who.row, plan):
             return True  # it stands too, off the CAV's way: it waits for the CAV
+        if cfg.follow_through and self._follows(who, plan, k):
+            return True
         h_in_s, h_out_s = self._span(who.path, k)
         if area.kind == "merging":
             # both go on in one lane: the one further from the merge's end follows the other
@@ -794,6 +810,23 @@ class FCFSController(Controller):
             return False
         mine, theirs = area.lanes if area.lanes[0] in plan.path.lanes else area.lanes[::-1]
         return self._must_yield(theirs, mine) and self._sees(who.row, plan.row)
+
+    def _follows(self, who: _Holder, plan: _Plan, k: int) -> bool:
+        """Whether vehicle ``who`` comes to area ``k`` behind the CAV of ``plan`` on the CAV's own lanes:
+        it cannot enter the area before the CAV, so it does not hold it against it. (A vehicle on the
+        CAV's lane behind it is left out of the holders altogether; this covers the one still on the
+        approach once the CAV has entered the junction. Without it, the CAV yields to its own
+        follower's predicted arrival, brakes inside the junction, the follower brakes behind it, and
+        the queue crawls through its green: fukuoka's one-lane cross street lost most of its
+        capacity so.)"""
+        cav_lane = plan.path.lanes[0]
+        s_cav = who.path.lane_s(cav_lane, float(self._view.lane_pos[plan.row]))
+        if s_cav is None or s_cav <= who.s_front:
+            return False  # not on its way to the CAV's lane, or not behind the CAV
+        hit = self.map.movement_of(cav_lane)
+        first = hit[0].lanes[0] if hit is not None else None  # the first lane of the CAV's movement
+        return any(lane in who.path.lanes and (lane in plan.path.lanes or lane == first)
+                   for lane in self.map.areas[k].lanes)
 
     def _in_the_way(self, row: int, plan: _Plan) -> bool:
         """Whether the footprint of the vehicle in ``row`` reaches onto the movement ``plan``'s CAV is on."""
