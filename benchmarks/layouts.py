@@ -25,6 +25,8 @@ from pathlib import Path
 
 import pandas as pd
 
+from v2i2v.report import frame_markdown as markdown
+
 GENERATOR = Path(__file__).resolve().parents[1] / "tests" / "layouts" / "generate_layouts.py"
 CONTROLLERS = "rule,rsu-fcfs,autoware,coop-perception"
 CONFLICT_TYPES = ("rear_end", "merging", "crossing", "pedestrian", "cyclist")
@@ -98,17 +100,6 @@ def failures(folder: Path) -> list[str]:
             lines.append(f"{where}: CAV–CAV collision {c.vehicle_id} / {c.other_id} at t = {c.time_s:.2f} s, "
                          f"(x, y) = ({c.x:.1f}, {c.y:.1f})")
     return lines
-
-
-def markdown(table: pd.DataFrame) -> str:
-    """A Markdown table, floats to 3 decimals, missing values as '-'."""
-    def cell(v) -> str:
-        if v is None or (isinstance(v, float) and v != v):
-            return "-"
-        return f"{v:.3f}" if isinstance(v, float) else str(v)
-    lines = ["| " + " | ".join(table.columns) + " |", "|" + "---|" * len(table.columns)]
-    lines += ["| " + " | ".join(cell(v) for v in r) + " |" for r in table.itertuples(index=False)]
-    return "\n".join(lines)
 
 
 def main() -> int:

@@ -25,6 +25,7 @@ from pathlib import Path
 import pandas as pd
 
 from v2i2v.metrics.ssm import compare_run
+from v2i2v.report import frame_markdown as markdown
 
 SSM = ("--device.ssm.probability 1 --device.ssm.measures TTC --device.ssm.thresholds 3.0 "
        "--device.ssm.range 50 --device.ssm.file {file}")
@@ -84,17 +85,6 @@ def main() -> None:
     table = pd.DataFrame(rows)
     table.to_csv(a.out / "matrix.csv", index=False)
     print(markdown(table))
-
-
-def markdown(table: pd.DataFrame) -> str:
-    """A Markdown table, floats to 3 decimals, missing values as '-'."""
-    def cell(v) -> str:
-        if v is None or (isinstance(v, float) and v != v):
-            return "-"
-        return f"{v:.3f}" if isinstance(v, float) else str(v)
-    lines = ["| " + " | ".join(table.columns) + " |", "|" + "---|" * len(table.columns)]
-    lines += ["| " + " | ".join(cell(v) for v in r) + " |" for r in table.itertuples(index=False)]
-    return "\n".join(lines)
 
 
 if __name__ == "__main__":

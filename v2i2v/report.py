@@ -181,6 +181,17 @@ def _fmt(v: Any, fmt: str) -> str:
         return str(v)
 
 
+def frame_markdown(table: pd.DataFrame) -> str:
+    """Any frame as a Markdown table, floats to 3 decimals, missing values as '-'."""
+    def cell(v) -> str:
+        if v is None or (isinstance(v, float) and v != v):
+            return "-"
+        return f"{v:.3f}" if isinstance(v, float) else str(v)
+    lines = ["| " + " | ".join(table.columns) + " |", "|" + "---|" * len(table.columns)]
+    lines += ["| " + " | ".join(cell(v) for v in r) + " |" for r in table.itertuples(index=False)]
+    return "\n".join(lines)
+
+
 def markdown_table(table: pd.DataFrame) -> str:
     """The batch table as a Markdown table."""
     head = ["site", "controller", "delay [ms]", "loss [%]", "runs", "passages", "travel time [s] ± 95 % CI",

@@ -34,6 +34,7 @@ import numpy as np
 
 from v2i2v.config import to_dict
 from v2i2v.learn.cql_bc.config import CQLBCConfig
+from v2i2v.learn.curves import save_figure
 from v2i2v.learn.mappo.config import MAPPOConfig
 
 
@@ -171,14 +172,7 @@ def draw(curves: dict[str, Any], png: Path, window: int, level: float,
     axes[0].set_ylim(-0.05, 1.05)
     axes[0].set_title(f"success rate (last {window} episodes; dot: convergence)")
     axes[1].set_title(f"average reward (last {window} episodes)")
-    for ax in axes:
-        ax.set_xlabel("episode")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-    fig.tight_layout()
-    png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png, dpi=110)
-    plt.close(fig)
+    save_figure(fig, axes, png, "episode")
 
 
 # ----- the runs -----

@@ -22,3 +22,17 @@ def write_log(rows: Sequence[dict[str, Any]], csv_path: Path, png_path: Path | N
     import matplotlib.pyplot as plt
 
     return frame, plt
+
+
+def save_figure(fig, axes, png_path: Path, xlabel: str) -> None:
+    """Label, grid and legend every axis, then write ``fig`` to ``png_path`` and close it."""
+    import matplotlib.pyplot as plt
+
+    for ax in axes:
+        ax.set_xlabel(xlabel)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    png_path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(png_path, dpi=110)
+    plt.close(fig)

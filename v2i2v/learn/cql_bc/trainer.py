@@ -23,7 +23,7 @@ from v2i2v.learn.buffer import ManeuverBuffer
 from v2i2v.learn.checkpoint import CheckpointError, check_features, save_checkpoint
 from v2i2v.learn.cql_bc.config import CQLBCConfig
 from v2i2v.learn.cql_bc.torch_impl import CQLBC, Batch, CQLBCLoss
-from v2i2v.learn.curves import write_log
+from v2i2v.learn.curves import save_figure, write_log
 from v2i2v.learn.data.transitions import Transitions
 
 CURVES = ("q1", "q2", "td1", "td2", "conservative1", "conservative2", "bc", "actor", "actor_value", "q_data")
@@ -181,14 +181,7 @@ def write_curves(history: list[dict[str, float]], csv_path: Path, png_path: Path
     for key, label in (("actor_value", "min Q(x, pi(x))"), ("q_data", "min Q(x, a_data)"), ("actor", "actor loss")):
         axes[2].plot(x, frame[key], label=label)
     axes[2].set_title("actor (eq. 14)")
-    for ax in axes:
-        ax.set_xlabel("epoch")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-    fig.tight_layout()
-    png_path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png_path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, axes, png_path, "epoch")
 
 
 def summary_of(history: list[dict[str, float]]) -> dict[str, Any]:

@@ -23,7 +23,7 @@ from v2i2v.codec.observation import N_FEATURES, ObservationConfig
 from v2i2v.config import to_dict
 from v2i2v.env.config import EnvConfig
 from v2i2v.learn.checkpoint import CheckpointError, Checkpoint, load_checkpoint, load_module, save_checkpoint
-from v2i2v.learn.curves import write_log
+from v2i2v.learn.curves import save_figure, write_log
 from v2i2v.learn.mappo.config import MAPPOConfig, config_from_dict
 from v2i2v.learn.mappo.curriculum import PHASES, Curriculum
 from v2i2v.learn.mappo.runner import Episode, EpisodePlan, Runner
@@ -218,10 +218,4 @@ def write_curves(rows: list[dict[str, Any]], csv_path: Path, png_path: Path | No
     for ax in axes:
         for e in changes:
             ax.axvline(e, color="grey", linestyle=":", linewidth=1)
-        ax.set_xlabel("episode")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-    fig.tight_layout()
-    png_path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png_path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, axes, png_path, "episode")
