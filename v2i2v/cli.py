@@ -271,7 +271,7 @@ def evaluate(
     loss: str = typer.Option("0", "--loss", help="V2I loss probability sweep [0..1), comma-separated."),
     loss_model: str = typer.Option("bernoulli", "--loss-model", help="bernoulli or bursty (Gilbert-Elliott)."),
     workers: int = typer.Option(2, "--workers", help="Parallel jobs (processes, or CPUs of a local Ray)."),
-    backend: str = typer.Option("process", "--backend", help="process (spawned processes) or ray (Ray tasks; pip install 'v2i2v[ray]')."),
+    backend: str = typer.Option("process", "--backend", help="process (spawned processes) or ray (Ray tasks; pip install 'v2i2v\\[ray]')."),
     address: Optional[str] = typer.Option(None, "--address", help="--backend ray: the cluster ('auto': the running one; default: a local one for the batch)."),
     policy: Optional[Path] = typer.Option(None, "--policy", help="Checkpoint of the policy controller's jobs (default: the shipped policy)."),
     shield: bool = typer.Option(False, "--shield", help="The policy controller's jobs run with the safety shield."),
