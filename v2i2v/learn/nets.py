@@ -6,7 +6,8 @@
 - :class:`PoolEncoder`: the no-attention ablation, a per-token MLP whose output is the
   token's own embedding plus the masked mean of all tokens.
 - :class:`GaussianActor`: an encoder and a tanh-squashed Gaussian head per token; a
-  controlled CAV's action is read from its own row.
+  controlled CAV's action is read from its own row. Its log std is bounded smoothly
+  (:func:`bound_log_std`), so it keeps a gradient at its bounds.
 - :class:`QCritic`: Q(x, a) of the ego (row 0): an encoder, then an MLP on the ego's
   embedding and the action. One encoding serves any number of actions per state.
 
@@ -22,6 +23,20 @@ from torch import nn
 
 LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0
 """Bounds of the Gaussian's log standard deviation (pre-squash) [-]."""
+
+
+def bound_log_std(raw: torch.Tensor) -> torch.Tensor:
+    """The head's raw log std softly bounded to (LOG_STD_MIN, LOG_STD_MAX).
+
+    ``LOG_STD_MAX - softplus(LOG_STD_MAX - (LOG_STD_MIN + softplus(raw - LOG_STD_MIN)))``: about the
+    identity in the middle of the range (-1.5 -> -1.50, -4 -> -3.69, 0 -> -0.12), smooth, and with a
+    gradient that is never zero: 0.5 at either bound, sigmoid-shaped beyond it (0.05 at -8). A hard ``clamp`` passes no gradient
+    beyond a bound, so a std that behaviour cloning drove to the lower bound stayed there for good:
+    online PPO could not widen it (issue 12). The weights are the clamp's (same names and shapes);
+    only the std of a raw value near or past a bound changes, not the mean action.
+    """
+    low = LOG_STD_MIN + nn.functional.softplus(raw - LOG_STD_MIN)
+    return LOG_STD_MAX - nn.functional.softplus(LOG_STD_MAX - low)
 
 
 @dataclass(frozen=True)
@@ -98,7 +113,7 @@ class GaussianActor(nn.Module):
     def distribution(self, tokens: torch.Tensor, mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """(mean, std) of the pre-squash Gaussian of every token: each (B, E, A)."""
         mu, log_std = self.head(self.encoder(tokens, mask)).chunk(2, dim=-1)
-        return mu, log_std.clamp(LOG_STD_MIN, LOG_STD_MAX).exp()
+        return mu, bound_log_std(log_std).exp()
 
     def forward(self, tokens: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         """The deterministic action tanh(mean) of every token: (B, E, A)."""
