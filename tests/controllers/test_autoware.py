@@ -168,6 +168,18 @@ def test_a_walking_pedestrian_about_to_step_on_stops_it_too(campus):
     assert cmd.accel_mps2 < -1.0
 
 
+@pytest.mark.parametrize("front, clears", [(96.5, False), (98.5, True)])
+def test_a_slow_car_with_its_front_past_the_crosswalk_clears_it(campus, front, clears):
+    """Slow on the north crosswalk (93.25-97.25 m along n_s) as a pedestrian walks onto it: with its front
+    still on it, it stops to let them pass; with only its rear on it the walker would meet its side, so it
+    drives on and clears it (standing there, SUMO's walkers walk into it: the cross45 collisions)."""
+    planner = planner_for(campus)
+    ped = pedestrian("ped", (3.75, 4.75), heading=math.pi, speed=1.2, lane=":C_w2_0")
+    ego = on_path(campus, planner, "ego", "n_s", "n_in_1", front, speed=0.5)
+    cmd = planner.plan("ego", users([ego, ped]), users([ped]), campus.route("n_s"))
+    assert (cmd.accel_mps2 > 0.0) == clears
+
+
 def test_does_not_stop_for_a_pedestrian_it_cannot_see(campus):
     planner = planner_for(campus)
     ped = pedestrian("ped", CROSSWALK_NORTH)

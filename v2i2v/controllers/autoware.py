@@ -883,8 +883,10 @@ class OnboardPlanner:
         for pa in ego.ped_areas:
             d_in, d_out = pa.ego_in - s_f, pa.ego_out - s_f + length
             on_it = d_in <= 0.0
-            if d_out <= 0.0 or (on_it and v >= p.ped_hold_speed_mps):
-                continue  # passed, or on it at speed: stopping there helps nobody
+            if d_out <= 0.0 or (on_it and (v >= p.ped_hold_speed_mps or d_out <= length)):
+                # passed; on it at speed; or its front past it, so a walker can only meet its side:
+                # standing there helps nobody, clearing it does
+                continue
             if d_in > p.lookahead_m:
                 break
             x0, y0, ux, uy, c_len, c_w = self._crossing_geom[pa.crossing]
