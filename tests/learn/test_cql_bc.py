@@ -11,6 +11,7 @@ from synthetic_data import synthetic
 from v2i2v.config import ConfigError
 from v2i2v.learn.checkpoint import load_checkpoint
 from v2i2v.learn.cql_bc.config import PAPER, CQLBCConfig, load_config
+from v2i2v.learn.cql_bc.torch_impl import bc_loss
 from v2i2v.learn.cql_bc.trainer import TensorData, save, train
 
 TINY = CQLBCConfig(hidden=16, heads=2, layers=1, batch_size=32, epochs=10, n_actions=8, threads=1, dropout=0.0, holdout_share=0.0,
@@ -87,3 +88,36 @@ def test_config_errors_name_the_key(tmp_path):
     (tmp_path / "c.yaml").write_text("alpha: 2.0\n")
     assert load_config(tmp_path / "c.yaml", preset="paper") == PAPER.replace(alpha=2.0)
     assert (PAPER.hidden, PAPER.heads, PAPER.layers, PAPER.dropout) == (256, 8, 3, 0.1)
+
+
+def test_bc_loss_reads_every_labelled_row_and_nothing_else():
+    action = torch.tensor([[[0.5, 0.0], [1.0, 1.0], [9.0, 9.0]]])  # (1, 3, 2)
+    labels = torch.tensor([[[0.0, 0.0], [0.0, 1.0], [0.0, 0.0]]])
+    ego_only = torch.tensor([[True, False, False]])
+    assert bc_loss(action, labels, ego_only).item() == pytest.approx(0.25)  # the single-CAV BC term
+    assert bc_loss(action, labels, torch.tensor([[True, True, False]])).item() == pytest.approx((0.25 + 1.0) / 2)
+
+
+def test_multi_cav_labels_teach_the_other_controlled_rows():
+    single, multi = synthetic(), synthetic(multi_cav=True)
+    cfg = TINY.replace(alpha=0.0, lambda_bc=100.0, epochs=25, actor_lr=3e-3)
+    row1 = multi.labels[:, 1]
+    errors = []
+    for data in (single, multi):
+        actor = train(data, cfg).algo.actor.eval()
+        with torch.inference_mode():
+            out = actor(torch.from_numpy(data.tokens), torch.from_numpy(data.mask))[:, 1].numpy()
+        errors.append(np.abs(out - row1).mean())
+    assert errors[1] < 0.5 * errors[0]
+
+
+def test_held_out_tracks_lend_no_label_to_training(tmp_path):
+    data = synthetic(multi_cav=True)
+    t = TensorData(data, unlabel=np.array([3]))
+    assert not t.label_mask[torch.from_numpy(data.label_track == 3)].any()
+    assert t.label_mask.sum() == data.label_mask.sum() - (data.label_track == 3).sum()
+    result = train(data, TINY.replace(epochs=1, holdout_share=0.2))
+    assert np.isfinite(result.history[-1]["heldout_bc"])
+    ckpt = load_checkpoint(save(result, data, tmp_path / "m.pt"))
+    assert not ckpt.single_cav  # the policy controller runs it on the joint observation
+    assert load_checkpoint(save(train(synthetic(), TINY.replace(epochs=1)), synthetic(), tmp_path / "s.pt")).single_cav

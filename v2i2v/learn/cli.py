@@ -47,10 +47,12 @@ def _summary_table(transitions: Any, title: str, times: dict[str, float]):
     return table, out
 
 
-def _build(data: Path, site: Any, mapping: Any, rebuild: bool, console: Any, times: dict[str, float]):
+def _build(data: Path, site: Any, mapping: Any, rebuild: bool, console: Any, times: dict[str, float],
+           multi_cav: bool = False):
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
     from v2i2v.learn.data.dataset import transitions_for
+    from v2i2v.learn.data.replay import ReplayConfig
 
     start = time.perf_counter()
     with Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
@@ -63,7 +65,8 @@ def _build(data: Path, site: Any, mapping: Any, rebuild: bool, console: Any, tim
                 tasks[prefix] = progress.add_task(f"replay {prefix}", total=total)
             progress.update(tasks[prefix], completed=done, total=total)
 
-        transitions = transitions_for(data, site, mapping, rebuild=rebuild, on_progress=update)
+        transitions = transitions_for(data, site, mapping, config=ReplayConfig(multi_cav=multi_cav),
+                                      rebuild=rebuild, on_progress=update)
     times["transitions"] = time.perf_counter() - start
     return transitions
 
@@ -80,6 +83,12 @@ def register(app: typer.Typer) -> None:
         out: Optional[Path] = typer.Option(None, "--out", help="Data folder (default data/<site>)."),
         warmup: float = typer.Option(30.0, "--warmup", help="Simulated before the first frame [s]."),
         recording_id: int = typer.Option(0, "--recording-id", help="inD recordingId and file prefix (00_tracks.csv)."),
+        action_step: Optional[float] = typer.Option(
+            None, "--action-step", help="The drivers' reaction time, SUMO's actionStepLength: how often they "
+            "change their acceleration, a multiple of the 0.05 s step (0.1: every decision of the env) [s]; "
+            "default: the site's."),
+        multi_cav: bool = typer.Option(False, "--multi-cav/--single-cav", help="Every replayed vehicle in the RSU "
+                                       "zone is a controlled CAV with its own label (default: the ego alone)."),
         transitions: bool = typer.Option(True, "--transitions/--no-transitions",
                                          help="Also build transitions.npz for the offline trainer."),
         overwrite: bool = typer.Option(False, "--overwrite", help="Replace a recording of that id already in --out."),
@@ -103,10 +112,11 @@ def register(app: typer.Typer) -> None:
             if not 0 <= seed <= MAX_SEED:
                 raise ValueError(f"--seed must be in 0..{MAX_SEED}, got {seed}")
             config = RecordConfig(site=str(loaded.folder), minutes=minutes, seed=seed, warmup_s=warmup,
-                                  recording_id=recording_id)
+                                  recording_id=recording_id, action_step_s=action_step)
         except (ConfigError, ValueError, FileNotFoundError) as exc:
             fail(str(exc).replace("minutes must", "--minutes must").replace("warmup_s must", "--warmup must")
-                 .replace("recording_id must", "--recording-id must"))
+                 .replace("recording_id must", "--recording-id must")
+                 .replace("action_step_s must", "--action-step must"))
             return
         out = out if out is not None else Path("data") / loaded.name
         if out.exists() and not out.is_dir():
@@ -134,7 +144,7 @@ def register(app: typer.Typer) -> None:
         if not transitions:
             return
         try:
-            result = _build(out, loaded, None, False, console, times)
+            result = _build(out, loaded, None, False, console, times, multi_cav)
         except (ConfigError, ValueError, FileNotFoundError) as exc:
             fail(str(exc))
             return
@@ -152,6 +162,8 @@ def register(app: typer.Typer) -> None:
         mirror_axis: float = typer.Option(0.0, "--mirror-axis", help="x of the mirror line, net coordinates [m]."),
         offset: str = typer.Option("0,0", "--offset", help="X,Y added to the recording's coordinates [m]."),
         rebuild: bool = typer.Option(False, "--rebuild", help="Rebuild transitions.npz even if it is up to date."),
+        multi_cav: bool = typer.Option(False, "--multi-cav/--single-cav", help="Every replayed vehicle in the RSU "
+                                       "zone is a controlled CAV with its own label (default: the ego alone)."),
     ) -> None:
         """Replay every vehicle track of a folder of inD recordings as a CAV: write transitions.npz."""
         from rich.console import Console
@@ -182,7 +194,7 @@ def register(app: typer.Typer) -> None:
             if given:
                 save_mapping(data, loaded, mapping)
             times: dict[str, float] = {}
-            result = _build(data, loaded, mapping, rebuild, console, times)
+            result = _build(data, loaded, mapping, rebuild, console, times, multi_cav)
         except (ConfigError, InDFormatError, ValueError, FileNotFoundError) as exc:
             fail(str(exc))
             return

@@ -1,5 +1,8 @@
 """``v2i2v record`` on short real campus runs: the recording reads back, manoeuvres match the
-routes, the same seed gives the same files, and the transitions made from it."""
+routes, the same seed gives the same files, the drivers' reaction time can be set, and the
+transitions made from it (single- and multi-CAV)."""
+
+import json
 
 import numpy as np
 import pandas as pd
@@ -7,13 +10,14 @@ import pytest
 from typer.testing import CliRunner
 
 from v2i2v.cli import app
-from v2i2v.learn.data.dataset import TRANSITIONS_FILE, transitions_for
+from v2i2v.learn.data.dataset import TRANSITIONS_FILE, build_transitions, transitions_for
 from v2i2v.learn.data.ind import read_recording
 from v2i2v.learn.data.maneuver import maneuver_of
-from v2i2v.learn.data.record import RecordConfig, record, simulate_tracks
+from v2i2v.learn.data.record import RecordConfig, record, recorded_site, simulate_tracks
 from v2i2v.learn.data.replay import ReplayConfig
-from v2i2v.learn.data.transitions import MANEUVERS
-from v2i2v.codec.observation import N_FEATURES
+from v2i2v.learn.data.transitions import MANEUVERS, Transitions
+from v2i2v.codec.observation import COLUMN, N_FEATURES
+from v2i2v.sites.site import load_site
 
 CLASS_OF_TYPE = {"hdv": "car", "bike": "bicycle", "ped": "pedestrian"}
 SHORT = RecordConfig(site="campus", minutes=1.5, seed=3, warmup_s=30.0)
@@ -64,6 +68,29 @@ def test_same_seed_gives_the_same_recording(tmp_path):
     assert other["tracks"].read_bytes() != a["tracks"].read_bytes()
 
 
+def _accel_change_share(folder) -> float:
+    """Share of frame-to-frame steps in which a car's recorded acceleration changes."""
+    cars = [t for t in read_recording(folder).tracks if t.cls == "car"]
+    return float(np.mean(np.concatenate([np.abs(np.diff(t.accel)) > 1e-9 for t in cars])))
+
+
+def test_action_step_sets_how_often_the_drivers_change_their_acceleration(tmp_path):
+    assert load_site("campus").config.hdv.reaction_time_s == 0.75
+    base = RecordConfig(site="campus", minutes=0.3, seed=5, warmup_s=10.0)
+    quick = RecordConfig(site="campus", minutes=0.3, seed=5, warmup_s=10.0, action_step_s=0.1)
+    assert recorded_site(base).config.hdv.reaction_time_s == 0.75
+    assert recorded_site(quick).config.hdv.reaction_time_s == 0.1
+    assert recorded_site(quick).config.cav == recorded_site(base).config.cav
+    slow_files, quick_files = record(base, tmp_path / "slow"), record(quick, tmp_path / "quick")
+    # 0.75 s: one change in 15 SUMO steps; 0.1 s: one in 2 (the frames interpolate the steps)
+    assert _accel_change_share(tmp_path / "quick") > 2.0 * _accel_change_share(tmp_path / "slow")
+    assert json.loads(quick_files["provenance"].read_text())["hdv_action_step_s"] == 0.1
+    assert json.loads(slow_files["provenance"].read_text())["hdv_action_step_s"] == 0.75
+    for bad in (0.12, 0.0, 0.025):
+        with pytest.raises(ValueError, match="action_step_s must be a whole multiple"):
+            RecordConfig(site="campus", action_step_s=bad)
+
+
 def test_transitions_from_the_recording(recorded):
     folder, _ = recorded
     t = transitions_for(folder)
@@ -91,6 +118,30 @@ def test_transitions_from_the_recording(recorded):
     assert len(slower) < n and slower.meta["source_key"] != t.meta["source_key"]
 
 
+def test_multi_cav_transitions_label_every_controlled_cav(recorded):
+    folder, _ = recorded
+    site = load_site("campus")
+    single = build_transitions(folder, site)
+    multi = build_transitions(folder, site, config=ReplayConfig(multi_cav=True))
+    # the same egos, decisions, actions and rewards: only the observation's CAVs and their labels differ
+    for name in ("action", "reward", "done", "track", "maneuver", "mask"):
+        np.testing.assert_array_equal(getattr(multi, name), getattr(single, name), err_msg=name)
+    assert not single.multi_cav and multi.multi_cav and multi.fingerprint != single.fingerprint
+    counts = multi.label_mask.sum(1)
+    assert counts.min() == 1 and counts.max() >= 3 and (counts > 1).mean() > 0.3
+    # the labelled rows are exactly the controlled CAVs of the observation, the ego in row 0
+    controlled = multi.tokens[..., COLUMN["is_controlled_cav"]] == 1.0
+    np.testing.assert_array_equal(controlled, multi.label_mask)
+    assert multi.meta["replay"]["labelled_rows_per_transition"] == pytest.approx(counts.mean())
+    # each row's label is its vehicle's own action at that decision: that vehicle's own
+    # transition of the same scene has the same token, in row 0, and that action
+    own = {(int(k), multi.tokens[i, 0].tobytes()): multi.action[i] for i, k in enumerate(multi.track)}
+    i, r = np.nonzero(multi.label_mask[:, 1:])
+    for i, r in zip(i, r + 1):
+        np.testing.assert_array_equal(own[(int(multi.label_track[i, r]), multi.tokens[i, r].tobytes())],
+                                      multi.labels[i, r])
+
+
 def test_record_command_writes_recording_and_transitions(tmp_path):
     runner = CliRunner()
     out = tmp_path / "d"
@@ -102,6 +153,14 @@ def test_record_command_writes_recording_and_transitions(tmp_path):
     assert again.exit_code == 2 and "--overwrite" in again.output
     bad = runner.invoke(app, ["record", "--site", "campus", "--minutes", "0", "--out", str(tmp_path / "e")])
     assert bad.exit_code == 2 and "--minutes must be positive" in bad.output
+    bad = runner.invoke(app, ["record", "--site", "campus", "--action-step", "0.12", "--out", str(tmp_path / "e")])
+    assert bad.exit_code == 2 and "--action-step must be a whole multiple" in bad.output
     rebuilt = runner.invoke(app, ["transitions", "--data", str(out), "--rebuild"])
     assert rebuilt.exit_code == 0, rebuilt.output
     assert "transitions" in rebuilt.output
+    single = Transitions.load(out / TRANSITIONS_FILE)
+    multi = runner.invoke(app, ["transitions", "--data", str(out), "--multi-cav"])
+    assert multi.exit_code == 0, multi.output
+    rebuilt_multi = Transitions.load(out / TRANSITIONS_FILE)  # the flag is part of the cache key: rebuilt
+    assert single.labels is None and rebuilt_multi.labels is not None
+    assert rebuilt_multi.meta["source_key"] != single.meta["source_key"]

@@ -9,11 +9,14 @@ Per batch (x, a, r, x', done), for each critic i in {1, 2}:
   (log-mean rather than log-sum: the constant log(2n) shifts the logged term to 0 for a flat Q
   and changes no gradient);
 - (14) ``L_pi = -E[min(Q_1, Q_2)(x, a~pi(x))] + lambda_bc E[||mean_pi(x) - a||^2]``: the value
-  of a reparameterised sample, and behaviour cloning of the policy's deterministic action;
+  of a reparameterised sample, and behaviour cloning of the policy's deterministic action on
+  every labelled row (each controlled CAV's action is read from its own row), the mean over a
+  transition's labelled rows (single-CAV data: the ego's row alone);
 - (15) ``L = L_Q1 + L_Q2 + L_pi``; the targets follow softly, ``Qbar <- tau Q + (1 - tau) Qbar``.
 
-The actor and critics read the ego's row (row 0): the ego is the only controlled CAV of an
-offline transition.
+The critics and the actor's value term read the ego's row (row 0): the reward and the next
+state are the ego's. Behaviour cloning reads every labelled row (multi-CAV data labels every
+controlled CAV of the observation).
 """
 
 from __future__ import annotations
@@ -41,6 +44,8 @@ class Batch:
     next_tokens: torch.Tensor  # (B, E, F)
     next_mask: torch.Tensor  # (B, E) bool
     done: torch.Tensor  # (B,) float, 1 where the ego's track ended
+    labels: torch.Tensor  # (B, E, 2) each controlled row's action
+    label_mask: torch.Tensor  # (B, E) bool, the rows with a label (row 0, the ego's, always)
 
 
 @dataclass(frozen=True)
@@ -54,9 +59,18 @@ class CQLBCLoss:
     conservative1: float  # critic 1's logmeanexp_j Q(x, a_j) - Q(x, a_data)
     conservative2: float  # critic 2's
     actor: float  # the actor's loss (eq. 14)
-    bc: float  # E ||mean_pi(x) - a||^2
+    bc: float  # E ||mean_pi(x) - a||^2 over the labelled rows (mean per transition, then over the batch)
     actor_value: float  # E min(Q1, Q2)(x, a ~ pi(x))
     q_data: float  # E min(Q1, Q2)(x, a_data)
+
+
+def bc_loss(action: torch.Tensor, labels: torch.Tensor, label_mask: torch.Tensor) -> torch.Tensor:
+    """E ||action - label||^2: (B, E, A) actions and labels, (B, E) bool mask; the mean over each
+    transition's labelled rows, then over the batch (so every recorded decision weighs the same,
+    however many egos share its scene)."""
+    w = label_mask.float()  # (B, E)
+    err = (action - labels).pow(2).sum(-1)  # (B, E)
+    return ((err * w).sum(1) / w.sum(1).clamp(min=1.0)).mean()
 
 
 class CQLBC:
@@ -128,7 +142,7 @@ class CQLBC:
 
         # (14) the actor against the updated critics (their embeddings of x from above, held fixed)
         value = torch.min(self.q1.value(embeds[0], a_pi), self.q2.value(embeds[1], a_pi))  # (B,)
-        bc = (torch.tanh(mu0) - b.action).pow(2).sum(-1).mean()
+        bc = bc_loss(torch.tanh(mu), b.labels, b.label_mask)
         actor_loss = -value.mean() + cfg.lambda_bc * bc
         self.actor_opt.zero_grad(set_to_none=True)
         actor_loss.backward()

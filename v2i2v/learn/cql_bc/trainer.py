@@ -29,7 +29,8 @@ from v2i2v.learn.data.transitions import Transitions
 CURVES = ("q1", "q2", "td1", "td2", "conservative1", "conservative2", "bc", "actor", "actor_value", "q_data")
 """Loss names logged per epoch (the fields of :class:`CQLBCLoss`)."""
 HELD_OUT = ("heldout_bc", "heldout_long_rmse", "heldout_lat_rmse")
-"""Logged per epoch on the held-out tracks: E||pi(x) - a||^2 and the RMS error of a_long and of a_lat [-]."""
+"""Logged per epoch on the held-out tracks: E||pi(x) - a||^2 and the RMS error of a_long and of a_lat
+over their labelled rows (single-CAV data: the ego's row) [-]."""
 
 
 @dataclass
@@ -43,9 +44,10 @@ class TrainResult:
 
 
 class TensorData:
-    """The transitions as torch tensors, gathered by row index into a :class:`Batch`."""
+    """The transitions as torch tensors, gathered by row index into a :class:`Batch`; the labels of
+    the tracks in ``unlabel`` (held out) are dropped."""
 
-    def __init__(self, data: Transitions) -> None:
+    def __init__(self, data: Transitions, unlabel: np.ndarray | None = None) -> None:
         self.tokens = torch.from_numpy(np.ascontiguousarray(data.tokens, dtype=np.float32))
         self.mask = torch.from_numpy(np.ascontiguousarray(data.mask, dtype=bool))
         self.action = torch.from_numpy(np.ascontiguousarray(data.action, dtype=np.float32))
@@ -53,11 +55,14 @@ class TensorData:
         self.next_tokens = torch.from_numpy(np.ascontiguousarray(data.next_tokens, dtype=np.float32))
         self.next_mask = torch.from_numpy(np.ascontiguousarray(data.next_mask, dtype=bool))
         self.done = torch.from_numpy(np.ascontiguousarray(data.done, dtype=np.float32))
+        self.labels = torch.from_numpy(np.ascontiguousarray(data.row_labels, dtype=np.float32))
+        labelled = data.label_mask & ~np.isin(data.row_tracks, unlabel if unlabel is not None else [])
+        self.label_mask = torch.from_numpy(np.ascontiguousarray(labelled))
 
     def batch(self, rows: np.ndarray) -> Batch:
         i = torch.from_numpy(rows)
         return Batch(self.tokens[i], self.mask[i], self.action[i], self.reward[i], self.next_tokens[i],
-                     self.next_mask[i], self.done[i])
+                     self.next_mask[i], self.done[i], self.labels[i], self.label_mask[i])
 
 
 def check_data(data: Transitions, source: str = "transitions") -> None:
@@ -96,7 +101,7 @@ def train(data: Transitions, config: CQLBCConfig,
     heldout = data.subset(np.flatnonzero(np.isin(data.track, held))) if len(held) else None
     data = data.subset(np.flatnonzero(~np.isin(data.track, held))) if len(held) else data
     buffer = ManeuverBuffer(data, mixed=config.mixed_buffer)
-    tensors = TensorData(data)
+    tensors = TensorData(data, unlabel=held)  # a held-out vehicle is no label in another ego's scene either
     algo = CQLBC(config, n_features=data.tokens.shape[2], max_entities=data.tokens.shape[1])
     algo.train(True)
     steps = config.steps_per_epoch or max(1, len(data) // config.batch_size)
@@ -113,7 +118,7 @@ def train(data: Transitions, config: CQLBCConfig,
             if on_step is not None:
                 on_step(done, total)
         row = {"epoch": epoch + 1, "steps": done, "wall_s": time.perf_counter() - start,
-               **{k: v / steps for k, v in sums.items()}, **action_error(algo, heldout)}
+               **{k: v / steps for k, v in sums.items()}, **action_error(algo, heldout, held)}
         history.append(row)
         if on_epoch is not None:
             on_epoch(row)
@@ -134,18 +139,22 @@ def split_tracks(data: Transitions, share: float, seed: int) -> np.ndarray:
     return np.sort(np.random.default_rng([seed, 11]).choice(tracks, size=n, replace=False)) if n else np.zeros(0, int)
 
 
-def action_error(algo: CQLBC, data: Transitions | None, chunk: int = 1024) -> dict[str, float]:
-    """The actor's deterministic action against the data's (HELD_OUT figures; empty without data)."""
+def action_error(algo: CQLBC, data: Transitions | None, tracks: np.ndarray | None = None,
+                 chunk: int = 1024) -> dict[str, float]:
+    """The actor's deterministic action against the data's labels (HELD_OUT figures; empty without
+    data): on every labelled row of a vehicle in ``tracks`` (default: every labelled row); for
+    single-CAV data, the ego's row."""
     if data is None or len(data) == 0:
         return {}
     was = algo.actor.training
     algo.actor.eval()
     with torch.inference_mode():
         pi = np.concatenate([algo.actor(torch.from_numpy(np.ascontiguousarray(data.tokens[i:i + chunk])),
-                                        torch.from_numpy(np.ascontiguousarray(data.mask[i:i + chunk])))[:, 0].numpy()
-                             for i in range(0, len(data), chunk)])  # (N, 2), the ego's row
+                                        torch.from_numpy(np.ascontiguousarray(data.mask[i:i + chunk]))).numpy()
+                             for i in range(0, len(data), chunk)])  # (N, E, 2)
     algo.actor.train(was)
-    err = pi - data.action
+    rows = data.label_mask & (np.isin(data.row_tracks, tracks) if tracks is not None else True)
+    err = pi[rows] - data.row_labels[rows]  # (labelled rows, 2)
     return {"heldout_bc": float((err ** 2).sum(1).mean()), "heldout_long_rmse": float(np.sqrt((err[:, 0] ** 2).mean())),
             "heldout_lat_rmse": float(np.sqrt((err[:, 1] ** 2).mean()))}
 
@@ -157,7 +166,7 @@ def save(result: TrainResult, data: Transitions, path: Path) -> Path:
         path, algorithm="cql_bc", config=algo.config, net=algo.net, modules=algo.modules(),
         observation=codec.observation, accel_mapping=codec.accel_mapping,
         data_fingerprint=data.fingerprint, seed=algo.config.seed,
-        extra={"history": result.history, "buffer_sizes": result.buffer_sizes, "single_cav": True,
+        extra={"history": result.history, "buffer_sizes": result.buffer_sizes, "single_cav": not data.multi_cav,
                "heldout_tracks": list(result.heldout_tracks)},
     )
 

@@ -22,7 +22,7 @@ from v2i2v.config import from_dict, to_dict
 from v2i2v.learn.data.ind import read_recording, recording_files, recording_prefixes
 from v2i2v.learn.data.mapping import MapConfig, map_recording
 from v2i2v.learn.data.replay import ReplayConfig, replay
-from v2i2v.learn.data.transitions import ARRAYS, Transitions
+from v2i2v.learn.data.transitions import Transitions
 from v2i2v.sites.site import Site, load_site
 
 TRANSITIONS_FILE = "transitions.npz"
@@ -92,7 +92,7 @@ def build_transitions(data_dir: Path, site: Site, mapping: MapConfig = MapConfig
         reports.append({"prefix": prefix, "source": recording.source, "rows": [start, start + len(part)],
                         **report.summary()})
         start += len(part)
-    arrays = {name: np.concatenate([getattr(p, name) for p in parts]) for name in ARRAYS}
+    arrays = {name: np.concatenate([getattr(p, name) for p in parts]) for name in parts[0].arrays()}
     meta = {**parts[0].meta, "recordings": reports, "source": str(data_dir),
             "mapping": to_dict(mapping), "replay_config": to_dict(config)}
     meta.pop("replay", None)
@@ -110,6 +110,8 @@ def _pooled(reports: list[dict]) -> dict:
         out[key] = float(np.sqrt(sum(w * r[key] ** 2 for w, r in zip(n, reports)) / sum(n)))
     out["position_max_m"] = max(r["position_max_m"] for r in reports)
     out["clipped_share"] = float(sum(w * r["clipped_share"] for w, r in zip(n, reports)) / sum(n))
+    out["labelled_rows_per_transition"] = float(sum(w * r["labelled_rows_per_transition"]
+                                                    for w, r in zip(n, reports)) / sum(n))
     out["collisions"] = sum(r["collisions"] for r in reports)
     out["route_agreement"] = {k: sum(r["route_agreement"][k] for r in reports) for k in ("agree", "disagree")}
     return out
@@ -136,7 +138,7 @@ def transitions_for(data_dir: Path, site: str | Path | Site | None = None, mappi
         if cached is not None and cached.meta.get("source_key") == key:
             return cached
     transitions = build_transitions(data_dir, site, mapping, config, on_progress)
-    transitions = Transitions(**{n: getattr(transitions, n) for n in ARRAYS},
+    transitions = Transitions(**transitions.arrays(),
                               meta={**transitions.meta, "source_key": key})
     transitions.save(path)
     return Transitions.load(path)

@@ -3,7 +3,11 @@
 Every vehicle is human-driven: the co-simulation runs the site with the ``rule`` controller and
 its CAV population replaced by HDVs (the site's HDV model with its imperfections: sigma,
 reaction time, impatience, and the HDV blindness behind buildings), plus the site's random
-pedestrians and cyclists. SUMO steps at 0.05 s (the HDVs' 0.75 s reaction time is not a whole
+pedestrians and cyclists. ``action_step_s`` replaces the HDVs' reaction time (SUMO's
+``actionStepLength``, how often a driver changes its acceleration): the site's 0.75 s makes a
+driver hold its acceleration over 7.5 of the learning env's 0.1 s decisions, so the label of
+a decision is nearly always the acceleration the car already has (issue 12); 0.1 s lets the
+drivers react at every decision. SUMO steps at 0.05 s (the HDVs' 0.75 s reaction time is not a whole
 number of 0.04 s steps), and the 25 Hz frames are linear interpolations of the 0.05 s states
 (positions, unwrapped headings, speeds, accelerations), so a frame never lies outside the two
 states around it. The whole net is in view. Frame 0 is ``warmup_s`` into the run, so the
@@ -16,6 +20,7 @@ ignores both.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from dataclasses import dataclass
@@ -26,7 +31,7 @@ import numpy as np
 import pandas as pd
 
 from v2i2v.learn.data.ind import Recording, Track, write_recording
-from v2i2v.sites.site import load_site
+from v2i2v.sites.site import Site, load_site
 from v2i2v.world import Kind
 
 CLASS_OF_KIND = {Kind.CAR: "car", Kind.BUS: "truck_bus", Kind.BICYCLE: "bicycle", Kind.PEDESTRIAN: "pedestrian"}
@@ -45,6 +50,9 @@ class RecordConfig:
     step_length_s: float = 0.05  # SUMO step; frames are interpolated between steps [s]
     recording_id: int = 0  # inD recordingId, also the file prefix (00_tracks.csv, ...) [-]
     location_id: int = 0  # inD locationId written into the meta data [-]
+    # the HDVs' reaction time, SUMO's actionStepLength: how often a driver changes its
+    # acceleration, a whole number of steps; None: the site's (campus: 0.75 s) [s]
+    action_step_s: float | None = None
 
     def __post_init__(self) -> None:
         if not (self.minutes > 0 and math.isfinite(self.minutes)):
@@ -55,6 +63,13 @@ class RecordConfig:
             raise ValueError(f"frame_rate_hz must be positive, got {self.frame_rate_hz}")
         if self.recording_id < 0:
             raise ValueError(f"recording_id must be >= 0, got {self.recording_id}")
+        if not self.step_length_s > 0:
+            raise ValueError(f"step_length_s must be positive, got {self.step_length_s}")
+        if self.action_step_s is not None:
+            steps = self.action_step_s / self.step_length_s
+            if not (math.isfinite(steps) and steps >= 1.0 - 1e-6 and abs(steps - round(steps)) <= 1e-6):
+                raise ValueError(f"action_step_s must be a whole multiple (>= 1) of the step length "
+                                 f"{self.step_length_s:g} s, got {self.action_step_s:g} s")
 
     @property
     def prefix(self) -> str:
@@ -65,6 +80,15 @@ class RecordConfig:
         return int(round(self.minutes * 60.0 * self.frame_rate_hz))
 
 
+def recorded_site(config: RecordConfig) -> Site:
+    """The site of ``config`` with its HDVs' reaction time set to ``config.action_step_s`` (if given)."""
+    site = load_site(config.site)
+    if config.action_step_s is None:
+        return site
+    hdv = dataclasses.replace(site.config.hdv, reaction_time_s=float(config.action_step_s))
+    return dataclasses.replace(site, config=dataclasses.replace(site.config, hdv=hdv))
+
+
 def simulate_tracks(config: RecordConfig, on_progress: Callable[[float, int], None] | None = None
                     ) -> tuple[Recording, pd.DataFrame]:
     """Drive the site and return the recording and one row per track of its SUMO id, type and route.
@@ -73,7 +97,7 @@ def simulate_tracks(config: RecordConfig, on_progress: Callable[[float, int], No
     """
     from v2i2v.sim.cosim import CoSimulation, RunConfig
 
-    site = load_site(config.site)
+    site = recorded_site(config)
     d = site.config.demand
     run = RunConfig(site=str(site.folder), controller="rule", seed=config.seed, step_length_s=config.step_length_s)
     cosim = CoSimulation(run, site=site, demand_options={"cavs": 0, "hdvs": d.cavs + d.hdvs})
@@ -118,7 +142,8 @@ def simulate_tracks(config: RecordConfig, on_progress: Callable[[float, int], No
                         columns=["trackId", "sumoId", "type", "route", "maneuver"])
     speed_limit = max(site.config.speed_limits_kmh.values(), default=0.0) / 3.6
     recording = Recording(config.recording_id, config.location_id, config.frame_rate_hz, speed_limit,
-                          tuple(tracks), source=f"v2i2v record --site {site.name} --seed {config.seed}")
+                          tuple(tracks), source=f"v2i2v record --site {site.name} --seed {config.seed}"
+                          + (f" --action-step {config.action_step_s:g}" if config.action_step_s is not None else ""))
     return recording, sumo
 
 
@@ -175,10 +200,11 @@ def record(config: RecordConfig, out: Path, on_progress: Callable[[float, int], 
     files["sumoTracks"] = out / f"{config.prefix}_sumoTracks.csv"
     sumo.to_csv(files["sumoTracks"], index=False)
     files["provenance"] = out / f"{config.prefix}_v2i2v.json"
-    site = load_site(config.site)
+    site = recorded_site(config)
     files["provenance"].write_text(json.dumps({
         "site": site.name, "site_folder": str(site.folder), "seed": config.seed, "minutes": config.minutes,
         "warmup_s": config.warmup_s, "frame_rate_hz": config.frame_rate_hz, "step_length_s": config.step_length_s,
+        "hdv_action_step_s": site.config.hdv.reaction_time_s,
         "resampling": "linear interpolation of the SUMO states onto the frames",
         "drivers": "every vehicle an HDV of the site (rule controller, HDV blindness on)",
         "sumo_version": sumo_version(), "git_commit": git_commit(),

@@ -6,8 +6,11 @@ radius, as the env's agent would be from its takeover to its hand-back:
 
 - x: the centralized observation of the scene at that instant through the shared codec
   (:class:`v2i2v.codec.Codec`), the other tracks as road users (HDVs, pedestrians, cyclists)
-  and the ego as the only controlled CAV (row 0), its route the site's route with the ego's
-  entry and exit edges, or one built from the lanes it drove;
+  and the ego as a controlled CAV, its token moved to row 0, its route the site's route with
+  the ego's entry and exit edges, or one built from the lanes it drove. The ego is the only
+  controlled CAV, unless ``multi_cav``: then every replayed vehicle in the service area at that
+  decision (from its own first decision there to its last) is one, as the env marks its agents,
+  each with its route and its own action as the label of its row (``Transitions.labels``);
 - a: the normalised ``[a_long, a_lat]`` that reproduces its recorded motion (:func:`invert_actions`):
   the mean acceleration and lateral speed over the interval the env's command would act on
   (``delay_s`` after the decision, for one interval) through the inverses of the codec's
@@ -33,13 +36,13 @@ from typing import Callable
 import numpy as np
 
 from v2i2v.codec import Codec, CodecConfig
-from v2i2v.codec.observation import FEATURES, distance_to_destination
+from v2i2v.codec.observation import FEATURES, Observation, distance_to_destination
 from v2i2v.controllers.lateral import lateral_speed_limit_mps
 from v2i2v.env.reward import RewardConfig, pair_ttcs, reward_terms
 from v2i2v.learn.data.ind import Recording, Track
 from v2i2v.learn.data.maneuver import ManeuverConfig, maneuver_of
 from v2i2v.learn.data.mapping import edges_of
-from v2i2v.learn.data.transitions import MANEUVERS, Transitions
+from v2i2v.learn.data.transitions import ALL_ARRAYS, MANEUVERS, Transitions
 from v2i2v.metrics.geometry import pairwise_gap
 from v2i2v.sites.site import Route, Site
 from v2i2v.world import RoadUsers, footprints
@@ -53,6 +56,10 @@ class ReplayConfig:
     delay_s: float = 0.05  # a decision's command acts from this long after it, for one interval (the env's delay) [s]
     max_speed_lat_mps: float = 1.0  # the CAV's maxSpeedLat (SUMO's default; the site's CAV type keeps it) [m/s]
     skip_cut_tracks: bool = True  # leave out tracks the recording cuts (at its first or last frame) [-]
+    # every replayed vehicle in the service area is a controlled CAV of the observation, each
+    # controlled row with its own label (as the env's observation marks its agents); False:
+    # the ego is the only one, the others are HDVs [-]
+    multi_cav: bool = False
     codec: CodecConfig = field(default_factory=CodecConfig)  # the observation/action codec
     reward: RewardConfig = field(default_factory=RewardConfig)  # the env's reward weights
     maneuver: ManeuverConfig = field(default_factory=ManeuverConfig)  # manoeuvre of a track
@@ -201,6 +208,7 @@ class ReplayReport:
     clipped: int = 0  # actions clipped to [-1, 1] (the CAV cannot do what the driver did)
     collisions: int = 0  # footprint overlaps of an ego (ends its episode)
     terms: dict[str, float] = field(default_factory=dict)  # summed reward terms
+    labelled_rows: int = 0  # controlled rows with a label, over all transitions (the ego's included)
 
     def skip(self, why: str) -> None:
         self.skipped[why] = self.skipped.get(why, 0) + 1
@@ -219,6 +227,7 @@ class ReplayReport:
             "accel_vs_column_rms_mps2": rms(col), "lateral_speed_rms_mps": rms(lat), "position_rms_m": rms(pos),
             "position_max_m": float(pos.max()) if len(pos) else 0.0,
             "clipped_share": self.clipped / max(2 * n, 1), "collisions": self.collisions,
+            "labelled_rows_per_transition": self.labelled_rows / max(n, 1),
             "reward_terms_mean": {k: v / max(n, 1) for k, v in self.terms.items()},
         }
 
@@ -267,101 +276,97 @@ def invert_actions(track: Track, times_s: np.ndarray, path, internal: np.ndarray
         "pos": pos, "clipped": clipped}
 
 
+@dataclass(frozen=True)
+class _Ego:
+    """One replayed vehicle: its route and its decisions in the service area, with their actions."""
+
+    track: Track
+    maneuver: str
+    route: Route
+    obs_n: np.ndarray  # (k+1,) decisions from its first in the area; the last: the observation after its last step
+    lanes: list[tuple[str, float]]  # (lane on the route, lane position [m]) at each of obs_n
+    actions: np.ndarray  # (k, 2) the actions of its decisions
+    hits: list[set[str]]  # road users its footprint touches after each step kept (a touch ends them)
+    left_area: bool  # it leaves the service area before its track ends
+
+    @property
+    def id(self) -> str:
+        return str(self.track.track_id)
+
+    @property
+    def steps(self) -> int:
+        """Steps kept: up to its first collision (which ends its episode)."""
+        return len(self.hits)
+
+
 def replay(recording: Recording, site: Site, config: ReplayConfig = ReplayConfig(),
            on_progress: Callable[[int, int], None] | None = None) -> tuple[Transitions, ReplayReport]:
     """The transitions of every vehicle track of ``recording`` (mapped onto ``site``: see the module doc)."""
     codec = Codec(site, config.codec)
-    geometry = codec.geometry
-    rsu = site.config.rsu
-    centre, radius = np.asarray(rsu.position, dtype=float), rsu.service_radius_m
-    fr, dt = recording.frame_rate_hz, config.decision_interval_s
     rcfg = config.reward
-    scenes = _Scenes(recording, dt)
+    scenes = _Scenes(recording, config.decision_interval_s)
     report = ReplayReport(tracks=len(recording.tracks))
-    out: dict[str, list] = {k: [] for k in ("tokens", "mask", "action", "reward", "next_tokens", "next_mask",
-                                            "done", "maneuver", "track")}
-    last_frame = recording.n_frames - 1
     egos = [t for t in recording.tracks if t.is_motor_vehicle]
+    plans = []
     for done_count, track in enumerate(egos):
         if on_progress is not None:
-            on_progress(done_count, len(egos))
-        if config.skip_cut_tracks and (track.first_frame == 0 or track.last_frame == last_frame):
-            report.skip("cut by the recording")
-            continue
-        maneuver = maneuver_of(track, fr, config.maneuver)
-        route = route_of_track(track, site, maneuver)
-        if route is None:
-            report.skip("on no lane")
-            continue
-        if route.id in {r.id for r in site.config.routes}:
-            report.route_agreement["agree" if route.maneuver == maneuver else "disagree"] += 1
-        first_lane = next((ln for ln in track.lane if ln and not ln.startswith(":")), None)
-        path = geometry.path(route, first_lane)
-        if path is None:
-            report.skip("no path on the net")
-            continue
-        n_lo = math.ceil(track.first_frame / fr / dt - 1e-9)
-        n_hi = math.floor(track.last_frame / fr / dt + 1e-9)
-        grid = np.arange(n_lo, n_hi + 1)
-        st = _at(track, grid * dt, fr)
-        inside = np.linalg.norm(st.xy - centre, axis=1) <= radius
-        if not inside.any():
-            report.skip("never in the service area")
-            continue
-        k0 = int(np.argmax(inside))
-        after = np.flatnonzero(~inside[k0:])
-        k1 = k0 + int(after[0]) if len(after) else len(grid) - 1  # the observation after the last decision
-        left_area = bool(len(after))
-        if k1 - k0 < 1:
-            report.skip("too short in the service area")
-            continue
-        obs_n = grid[k0:k1 + 1]
-        s_centre, _ = _project(path, st.xy[k0:k1 + 1])
-        ego = str(track.track_id)
-        views = []
-        for j, n in enumerate(obs_n):
-            views.append(_ego_view(scenes.users(int(n)), ego, track, st.nearest[k0 + j], s_centre[j], path, route))
-        internal = np.array([v.lane[v.index()[ego]].startswith(":") for v in views[:-1]])
-        actions, errs = invert_actions(track, obs_n[:-1] * dt, path, internal, site, config, fr)
-        observations = [codec.observe(v, [ego], {ego: route}) for v in views]
-        to_go = [distance_to_destination(v, ego, route, geometry) for v in views]
-        touching: set[str] = set()
-        steps = len(obs_n) - 1
-        for k in range(steps):
-            nxt = views[k + 1]
-            hit = _overlaps(nxt, ego) - touching
-            touching |= hit
-            last = k == steps - 1 or bool(hit)
-            success = last and not hit and not touching and (left_area or (to_go[-1] or 0.0) < 1.0)
+            on_progress(done_count, 2 * len(egos))
+        plan = _plan(track, recording, site, codec, config, scenes, report)
+        if plan is not None:
+            plans.append(plan)
+    # who is a controlled CAV at each decision: every replayed vehicle in the area (multi-CAV), with its label
+    schedule: dict[int, dict[str, tuple[_Ego, int]]] = {}
+    for p in plans if config.multi_cav else ():
+        for j in range(p.steps):
+            schedule.setdefault(int(p.obs_n[j]), {})[p.id] = (p, j)
+    E, F = config.codec.observation.max_entities, len(FEATURES)
+    out: dict[str, list] = {k: [] for k in ALL_ARRAYS}
+    cache: dict[tuple[int, tuple[str, ...]], Observation] = {}
+    labelled = 0
+    for done_count, p in enumerate(plans):
+        if on_progress is not None:
+            on_progress(len(egos) + done_count * len(egos) // max(len(plans), 1), 2 * len(egos))
+        ego, maneuver = p.id, p.maneuver
+        views, observations = [], []
+        for j in range(p.steps + 1):
+            n = int(p.obs_n[j])
+            cavs = {**schedule.get(n, {}), ego: (p, j)}
+            users = scenes.users(n)
+            cavs = _nearest_cavs(users, ego, cavs, E)
+            view = _as_cavs(users, {vid: q.lanes[k] for vid, (q, k) in cavs.items()})
+            key = (n, tuple(sorted(cavs)))  # the egos of one decision share its scene
+            obs = cache.get(key)
+            if obs is None:
+                obs = codec.observe(view, list(cavs), {vid: q.route for vid, (q, _) in cavs.items()})
+                if config.multi_cav:
+                    cache[key] = obs
+            observations.append(_ego_first(obs, ego, cavs))
+            views.append(view)
+        to_go = [distance_to_destination(v, ego, p.route, codec.geometry) for v in views]
+        actions = p.actions
+        for k in range(p.steps):
+            nxt, hit = views[k + 1], p.hits[k]
+            last = k == p.steps - 1
+            success = last and not hit and (p.left_area or (to_go[-1] or 0.0) < 1.0)
             terms = reward_terms(
                 rcfg, success=success, advanced_m=[(to_go[k] or 0.0) - (to_go[k + 1] or 0.0)],
                 pair_ttc=pair_ttcs(nxt, [ego], rcfg.safety_radius_m, rcfg.eps, rcfg.relative_speed),
                 collisions=len(hit), action_deltas=(actions[k] - actions[k - 1])[None] if k else np.zeros((0, 2)))
             for name, value in terms.items():
                 report.terms[name] = report.terms.get(name, 0.0) + value
-            o, o2 = observations[k], observations[k + 1]
-            out["tokens"].append(o.tokens)
-            out["mask"].append(o.mask)
-            out["action"].append(actions[k])
-            out["reward"].append(sum(terms.values()))
-            out["next_tokens"].append(o2.tokens)
-            out["next_mask"].append(o2.mask)
-            out["done"].append(last)
-            out["maneuver"].append(MANEUVERS.index(maneuver))
-            out["track"].append(track.track_id)
+            (tokens, mask, labels, label_track), (tokens2, mask2, _, _) = observations[k], observations[k + 1]
+            for name, value in (("tokens", tokens), ("mask", mask), ("action", actions[k]),
+                                ("reward", sum(terms.values())), ("next_tokens", tokens2), ("next_mask", mask2),
+                                ("done", last), ("maneuver", MANEUVERS.index(maneuver)), ("track", p.track.track_id),
+                                ("labels", labels), ("label_track", label_track)):
+                out[name].append(value)
+            labelled += int((label_track >= 0).sum())
             report.transitions[maneuver] += 1
             if hit:
                 report.collisions += 1
-                break
-        report.egos[maneuver] += 1
-        report.accel_err.append(errs["accel"])
-        report.accel_column_err.append(errs["accel_column"])
-        report.lat_err.append(errs["lat"])
-        report.pos_err.append(errs["pos"])
-        report.clipped += errs["clipped"]
     if on_progress is not None:
-        on_progress(len(egos), len(egos))
-    E, F = config.codec.observation.max_entities, len(FEATURES)
+        on_progress(2 * len(egos), 2 * len(egos))
+    report.labelled_rows = labelled
     stack = lambda name, shape, dtype: (np.stack(out[name]).astype(dtype) if out[name]  # noqa: E731
                                         else np.zeros(shape, dtype=dtype))
     transitions = Transitions(
@@ -370,31 +375,112 @@ def replay(recording: Recording, site: Site, config: ReplayConfig = ReplayConfig
         next_tokens=stack("next_tokens", (0, E, F), np.float32), next_mask=stack("next_mask", (0, E), bool),
         done=np.asarray(out["done"], dtype=bool), maneuver=np.asarray(out["maneuver"], dtype=np.int8),
         track=np.asarray(out["track"], dtype=np.int64),
+        **({"labels": stack("labels", (0, E, 2), np.float32), "label_track": stack("label_track", (0, E), np.int64)}
+           if config.multi_cav else {}),  # single-CAV: the ego's row, as before the row labels
         meta={"features": [f.name for f in FEATURES], "scales": [float(f.scale) for f in FEATURES],
               "site": site.name, "source": recording.source, "replay": report.summary()})
     return transitions, report
 
 
-def _ego_view(users: RoadUsers, ego: str, track: Track, nearest: int, s_centre: float, path,
-              route: Route) -> RoadUsers:
-    """``users`` with the ego flagged as the CAV, on its lane of the route: the lane the frame was
-    mapped to if that is a lane of the route's edges, else the path's lane at its front bumper."""
-    i = users.index()[ego]
+def _plan(track: Track, recording: Recording, site: Site, codec: Codec, config: ReplayConfig, scenes: _Scenes,
+          report: ReplayReport) -> _Ego | None:
+    """The replay of ``track`` as a CAV, or None (the reason counted in ``report``)."""
+    fr, dt = recording.frame_rate_hz, config.decision_interval_s
+    rsu = site.config.rsu
+    centre, radius = np.asarray(rsu.position, dtype=float), rsu.service_radius_m
+    if config.skip_cut_tracks and (track.first_frame == 0 or track.last_frame == recording.n_frames - 1):
+        report.skip("cut by the recording")
+        return None
+    maneuver = maneuver_of(track, fr, config.maneuver)
+    route = route_of_track(track, site, maneuver)
+    if route is None:
+        report.skip("on no lane")
+        return None
+    if route.id in {r.id for r in site.config.routes}:
+        report.route_agreement["agree" if route.maneuver == maneuver else "disagree"] += 1
+    first_lane = next((ln for ln in track.lane if ln and not ln.startswith(":")), None)
+    path = codec.geometry.path(route, first_lane)
+    if path is None:
+        report.skip("no path on the net")
+        return None
+    n_lo = math.ceil(track.first_frame / fr / dt - 1e-9)
+    n_hi = math.floor(track.last_frame / fr / dt + 1e-9)
+    grid = np.arange(n_lo, n_hi + 1)
+    st = _at(track, grid * dt, fr)
+    inside = np.linalg.norm(st.xy - centre, axis=1) <= radius
+    if not inside.any():
+        report.skip("never in the service area")
+        return None
+    k0 = int(np.argmax(inside))
+    after = np.flatnonzero(~inside[k0:])
+    k1 = k0 + int(after[0]) if len(after) else len(grid) - 1  # the observation after the last decision
+    if k1 - k0 < 1:
+        report.skip("too short in the service area")
+        return None
+    obs_n = grid[k0:k1 + 1]
+    s_centre, _ = _project(path, st.xy[k0:k1 + 1])
+    lanes = [_route_lane(track, st.nearest[k0 + j], s_centre[j], path, route) for j in range(len(obs_n))]
+    internal = np.array([lane.startswith(":") for lane, _ in lanes[:-1]])
+    actions, errs = invert_actions(track, obs_n[:-1] * dt, path, internal, site, config, fr)
+    ego, hits = str(track.track_id), []
+    for n in obs_n[1:]:
+        hits.append(_overlaps(scenes.users(int(n)), ego))
+        if hits[-1]:
+            break  # a collision ends its episode
+    report.egos[maneuver] += 1
+    report.accel_err.append(errs["accel"])
+    report.accel_column_err.append(errs["accel_column"])
+    report.lat_err.append(errs["lat"])
+    report.pos_err.append(errs["pos"])
+    report.clipped += errs["clipped"]
+    return _Ego(track, maneuver, route, obs_n, lanes, actions, hits, bool(len(after)))
+
+
+def _nearest_cavs(users: RoadUsers, ego: str, cavs: dict, max_entities: int) -> dict:
+    """``cavs`` cut to the ``max_entities`` nearest the ego (the ego among them), so its row stays."""
+    if len(cavs) <= max_entities:
+        return cavs
+    index = users.index()
+    nearest = sorted(cavs, key=lambda v: (v != ego, np.linalg.norm(users.xy[index[v]] - users.xy[index[ego]]), v))
+    return {v: cavs[v] for v in nearest[:max_entities]}
+
+
+def _ego_first(obs: Observation, ego: str, cavs: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(tokens, mask, labels, label_track) of ``obs`` with the ego's row moved to row 0 (the other
+    rows keep their order): each controlled row labelled with its vehicle's action at that
+    decision (none for the ego's observation after its last step)."""
+    r = obs.row(ego)
+    order = np.r_[r, np.delete(np.arange(len(obs.mask)), r)]
+    ids = [obs.ids[i] if i < len(obs.ids) else None for i in order]
+    labels = np.zeros((len(order), 2), dtype=np.float32)
+    label_track = np.full(len(order), -1, dtype=np.int64)
+    for row, vid in enumerate(ids[:obs.n_controlled]):
+        q, k = cavs[vid]
+        if k < q.steps:
+            labels[row], label_track[row] = q.actions[k], q.track.track_id
+    return obs.tokens[order], obs.mask[order], labels, label_track
+
+
+def _route_lane(track: Track, nearest: int, s_centre: float, path, route: Route) -> tuple[str, float]:
+    """The lane and lane position of a replayed vehicle on its route: the lane the frame was mapped
+    to if that is a lane of the route's edges, else the path's lane at its front bumper."""
     lane = track.lane[nearest] if track.lane else ""
     if lane and not lane.startswith(":") and lane.rpartition("_")[0] in route.edges:
-        pos = float(track.lane_pos[nearest])
-    else:
-        s_front = float(s_centre) + track.length / 2.0
-        lane = path.lane_at(s_front)
-        j = path.lanes.lanes.index(lane)
-        pos = (s_front - path.lanes.starts[j]) / max(path.lanes.scales[j], 1e-9)
-    lanes = list(users.lane)
-    lanes[i] = lane
-    lane_pos = users.lane_pos.copy()
-    lane_pos[i] = pos
-    is_cav = users.is_cav.copy()
-    is_cav[i] = True
-    return dataclasses.replace(users, is_cav=is_cav, lane=tuple(lanes), lane_pos=lane_pos)
+        return lane, float(track.lane_pos[nearest])
+    s_front = float(s_centre) + track.length / 2.0
+    lane = path.lane_at(s_front)
+    j = path.lanes.lanes.index(lane)
+    return lane, (s_front - path.lanes.starts[j]) / max(path.lanes.scales[j], 1e-9)
+
+
+def _as_cavs(users: RoadUsers, lanes: dict[str, tuple[str, float]]) -> RoadUsers:
+    """``users`` with the vehicles of ``lanes`` flagged as CAVs, each on its (lane, position) of its route."""
+    index = users.index()
+    lane, lane_pos, is_cav = list(users.lane), users.lane_pos.copy(), users.is_cav.copy()
+    for vid, (ln, pos) in lanes.items():
+        i = index[vid]
+        lane[i], lane_pos[i], is_cav[i] = ln, pos, True
+    return dataclasses.replace(users, is_cav=is_cav, lane=tuple(lane), lane_pos=lane_pos)
 
 
 def _overlaps(users: RoadUsers, ego: str) -> set[str]:
