@@ -436,15 +436,15 @@ class OnboardPlanner:
         foe_span = {k: (a, b) for k, a, b in foe.areas}
         ego_entries = {mv: s for s, mv in ego.entries}
         foe_entries = {mv: s for s, mv in foe.entries}
-        ego_lanes, foe_lanes, out = set(ego.lanes), set(foe.lanes), []
+        ego_lanes, out = set(ego.lanes), []
         for k, e_in, e_out in ego.areas:
             area = self.map.areas[k]
             if k not in foe_span or area.kind == "pedestrian":
                 continue
             a, b = area.lanes
             ego_mv, foe_mv = (a, b) if self._on(a, ego_lanes) else (b, a)
-            if ego_mv == foe_mv or self._on(ego_mv, foe_lanes):
-                continue  # the same movement, or a foe behind on the ego's own lanes: car-following
+            if ego_mv == foe_mv:  # the same movement: car-following, not a conflict
+                continue
             f_in, f_out = foe_span[k]
             out.append(_Shared(k, e_in, e_out, f_in, f_out, self._yields(ego_mv, foe_mv),
                                self._yields(foe_mv, ego_mv), ego_mv, foe_mv,
@@ -960,8 +960,6 @@ class OnboardPlanner:
         blocked_at, blocked_entry = math.inf, -math.inf  # the first area it must not enter now [m, path]
         blocked_areas: list[int] = []
         blocked_by_committed = False
-        blocked_yields = False  # whether it must give way at one of the areas ahead that it waits for
-        inside_hit = False  # a foe in conflict at an area the ego is already in: it clears that area
         blocking: list[int] = []  # rows of the foes it waits for
         speeds, lengths = scene.speed, scene.length
         for lane, items in scene.occupancy.items():
@@ -1015,20 +1013,19 @@ class OnboardPlanner:
                             lag = max(lag, t_in + (follow_up if impatient else gap))
                         if t_f_in >= lag:
                             continue  # the ego is through before the foe comes
-                        if d_e_in <= 0.0:
-                            inside_hit = True  # stopping in the area cannot help; foes ahead still count
-                            continue
                         blocked_at, blocked_entry = sh.ego_in, sh.ego_entry
-                        blocked_yields = blocked_yields or yields
                         blocked_areas.append(sh.area)
                         blocked_by_committed = committed
                         blocking.append(r)
-        if blocked_at == math.inf or (inside_hit and not blocked_yields):
+        if blocked_at == math.inf:
             mem.wait_since = None
-            return math.inf, False  # nothing ahead to wait for, or inside with the right of way: clear it
+            return math.inf, False
         # Stop at the stop line if it is still ahead, else just before the area.
         stop_s = blocked_entry if blocked_entry > s_f else blocked_at
         d_stop = stop_s - s_f - p.stop_margin_m
+        if blocked_at - s_f <= 0.0:
+            mem.wait_since = None
+            return math.inf, False  # inside: go on
         if stopping_distance(v, self.b_plan) > d_stop + p.stop_margin_m:
             mem.wait_since = None
             d_area = blocked_at - s_f - p.stop_margin_m
