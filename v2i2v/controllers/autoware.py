@@ -883,7 +883,7 @@ class OnboardPlanner:
         for pa in ego.ped_areas:
             d_in, d_out = pa.ego_in - s_f, pa.ego_out - s_f + length
             on_it = d_in <= 0.0
-            if d_out <= 0.0 or (on_it and (v >= p.ped_hold_speed_mps or d_out <= length)):
+            if d_out <= 0.0 or (on_it and (v >= p.ped_hold_speed_mps or pa.ego_out <= s_f)):
                 # passed; on it at speed; or its front past it, so a walker can only meet its side:
                 # standing there helps nobody, clearing it does
                 continue

@@ -47,6 +47,11 @@ def _summary_table(transitions: Any, title: str, times: dict[str, float]):
     return table, out
 
 
+MULTI_CAV = typer.Option(False, "--multi-cav/--single-cav", help="Every replayed vehicle in the RSU zone is a "
+                         "controlled CAV with its own label (default: the ego alone).")
+"""``--multi-cav`` of ``record`` and ``transitions`` (ReplayConfig.multi_cav)."""
+
+
 def _build(data: Path, site: Any, mapping: Any, rebuild: bool, console: Any, times: dict[str, float],
            multi_cav: bool = False):
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
@@ -87,8 +92,7 @@ def register(app: typer.Typer) -> None:
             None, "--action-step", help="The drivers' reaction time, SUMO's actionStepLength: how often they "
             "change their acceleration, a multiple of the 0.05 s step (0.1: every decision of the env) [s]; "
             "default: the site's."),
-        multi_cav: bool = typer.Option(False, "--multi-cav/--single-cav", help="Every replayed vehicle in the RSU "
-                                       "zone is a controlled CAV with its own label (default: the ego alone)."),
+        multi_cav: bool = MULTI_CAV,
         transitions: bool = typer.Option(True, "--transitions/--no-transitions",
                                          help="Also build transitions.npz for the offline trainer."),
         overwrite: bool = typer.Option(False, "--overwrite", help="Replace a recording of that id already in --out."),
@@ -162,8 +166,7 @@ def register(app: typer.Typer) -> None:
         mirror_axis: float = typer.Option(0.0, "--mirror-axis", help="x of the mirror line, net coordinates [m]."),
         offset: str = typer.Option("0,0", "--offset", help="X,Y added to the recording's coordinates [m]."),
         rebuild: bool = typer.Option(False, "--rebuild", help="Rebuild transitions.npz even if it is up to date."),
-        multi_cav: bool = typer.Option(False, "--multi-cav/--single-cav", help="Every replayed vehicle in the RSU "
-                                       "zone is a controlled CAV with its own label (default: the ego alone)."),
+        multi_cav: bool = MULTI_CAV,
     ) -> None:
         """Replay every vehicle track of a folder of inD recordings as a CAV: write transitions.npz."""
         from rich.console import Console

@@ -26,12 +26,14 @@ LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0
 
 
 def bound_log_std(raw: torch.Tensor) -> torch.Tensor:
-    """The head's raw log std softly bounded to (LOG_STD_MIN, LOG_STD_MAX).
+    """The head's raw log std softly bounded to about (LOG_STD_MIN, LOG_STD_MAX).
 
-    ``LOG_STD_MAX - softplus(LOG_STD_MAX - (LOG_STD_MIN + softplus(raw - LOG_STD_MIN)))``: about the
-    identity in the middle of the range (-1.5 -> -1.50, -4 -> -3.69, 0 -> -0.12), smooth, and with a
-    gradient that is never zero: 0.5 at either bound, sigmoid-shaped beyond it (0.05 at -8). A hard ``clamp`` passes no gradient
-    beyond a bound, so a std that behaviour cloning drove to the lower bound stayed there for good:
+    ``LOG_STD_MAX - softplus(LOG_STD_MAX - (LOG_STD_MIN + softplus(raw - LOG_STD_MIN)))``: within
+    [LOG_STD_MAX - softplus(LOG_STD_MAX - LOG_STD_MIN), LOG_STD_MAX] = [-5.0009, 2]; close to
+    the identity in the middle of the range (-3 -> -2.88, -1.5 -> -1.50, 0 -> -0.12); smooth, and
+    with a gradient that is never zero: 0.5 at either bound, sigmoid-shaped beyond it (0.05 at -8).
+    A hard ``clamp`` passes no gradient beyond a bound, so a std that behaviour cloning drove to the
+    lower bound stayed there for good:
     online PPO could not widen it (issue 12). The weights are the clamp's (same names and shapes);
     only the std of a raw value near or past a bound changes, not the mean action.
     """
