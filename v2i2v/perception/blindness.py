@@ -40,26 +40,45 @@ def hidden_foes(viewer_rows: Sequence[int], users: RoadUsers, visibility_matrix:
 
 
 class IgnoreIdsCache:
-    """The ``junctionModel.ignoreIDs`` set last sent to each vehicle (absent = never set = empty)."""
+    """The ``junctionModel.ignoreIDs`` of each vehicle: the foes its blindness hides, joined to those
+    it ignores for another reason (``extra``: a released driver of a junction lock,
+    :mod:`v2i2v.sim.unlock`), and the set last sent (absent = never set = empty)."""
 
     def __init__(self) -> None:
         self.sent: dict[str, frozenset[str]] = {}
+        self.hidden: dict[str, frozenset[str]] = {}
+        self.extra: dict[str, frozenset[str]] = {}
+
+    def send(self, sim, vids) -> list[str]:
+        """Send each of ``vids``' joined set where it changed; returns the ids updated."""
+        updated = []
+        for vid in sorted(vids):
+            ids = self.hidden.get(vid, frozenset()) | self.extra.get(vid, frozenset())
+            if self.sent.get(vid, frozenset()) != ids:
+                sim.set_ignored_foes(vid, sorted(ids))
+                updated.append(vid)
+            self.sent[vid] = ids
+        return updated
+
+    def set_extra(self, sim, extra: Mapping[str, frozenset[str]], present: set[str]) -> list[str]:
+        """Replace the ``extra`` sets (vehicles of ``present`` only) and send what changed."""
+        touched = (set(self.extra) | set(extra)) & present
+        self.extra = {vid: frozenset(ids) for vid, ids in extra.items() if ids}
+        for gone in set(self.sent) - present:
+            del self.sent[gone]
+        return self.send(sim, touched)
 
 
 def apply_ignore_ids(sim, hidden: Mapping[str, Sequence[str]], cache: IgnoreIdsCache) -> list[str]:
-    """Set each viewer's ``junctionModel.ignoreIDs`` to its hidden foes, only where the set changed.
+    """Set each viewer's ``junctionModel.ignoreIDs`` to its hidden foes (with its ``cache.extra``),
+    only where the set changed.
 
     ``sim`` is the :class:`~v2i2v.sim.simulation.Simulation` (its ``set_ignored_foes``). Pass every
     viewer at every refresh: viewers missing from ``hidden`` are taken to have left
     the simulation and are forgotten without a call. Returns the ids updated.
     """
-    updated = []
-    for vid in sorted(hidden):
-        ids = frozenset(hidden[vid])
-        if cache.sent.get(vid, frozenset()) != ids:
-            sim.set_ignored_foes(vid, sorted(ids))
-            updated.append(vid)
-        cache.sent[vid] = ids
-    for gone in set(cache.sent) - set(hidden):
+    cache.hidden = {vid: frozenset(ids) for vid, ids in hidden.items()}
+    updated = cache.send(sim, set(hidden) | (set(cache.extra) & set(cache.sent)))
+    for gone in set(cache.sent) - set(hidden) - set(cache.extra):
         del cache.sent[gone]
     return updated

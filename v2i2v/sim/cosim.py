@@ -36,7 +36,9 @@ from v2i2v.sim.demand import CAV_TYPE, Demand, write_vtypes
 from v2i2v.sim.onboard import OnboardStack
 from v2i2v.sim.run_config import RunConfig
 from v2i2v.sim.simulation import Collision, Simulation, SimulationConfig, steps_of, sumo_version
-from v2i2v.sites.conflicts import conflict_areas
+from v2i2v.sim.unlock import JunctionUnlock
+from v2i2v.perception.blindness import IgnoreIdsCache
+from v2i2v.sites.conflicts import conflict_areas, conflict_map
 from v2i2v.sites.site import Site, load_site
 from v2i2v.twin.handover import HandoverEvent, ServiceZone
 from v2i2v.twin.local import LocalTwin
@@ -173,6 +175,10 @@ class CoSimulation:
         # decisions wait for the reports and detections of a perception tick to be in (uplink, perception latency)
         self.decide_offset = steps_of(cfg.sensing_delay_s, dt, "uplink delay plus perception latency")
         self._sensed: RoadUsers | None = None  # the snapshot the twin last sensed
+        # SUMO's drivers locked in a junction; their junctionModel.ignoreIDs are the twin's (HDV blindness)
+        self.unlock = (JunctionUnlock(conflict_map(site), cfg.junction_unlock_s)
+                       if cfg.junction_unlock_s is not None else None)
+        self._ignore_ids = self.twin.ignore_ids if self.twin is not None else IgnoreIdsCache()
         self.aborted = 0
         self.steps = 0
         self._picture_pending = cfg.perception_picture is not None and self.twin is not None
@@ -280,6 +286,8 @@ class CoSimulation:
         # the view and the signal states are fresh when the next decision (or an env's observation) reads them
         self.ctx.signals = sim.signal_states() if self.ctx.signal_links else {}
         self._sense(users)
+        if self.unlock is not None and self.unlock.update(users, sim):
+            self._ignore_ids.set_extra(sim, self.unlock.ignored(), set(users.ids))
         self._log(self.tracker.update(users, collisions) if self.tracker is not None else self._collision_events(collisions))
         present = set(users.ids) | set(sim.pending_vehicle_ids())
         gone = [v for v in self.demand.alive if v not in present and not self.demand.waiting(v, sim.time_s)]
@@ -449,6 +457,9 @@ class CoSimulation:
         summary.update({"command_age_configured_s": cfg.command_age_s, "command_hold_s": cfg.command_hold_s,
                         **self.actuation.stats(), "warnings": cfg.warnings()})
         summary["controller_stats"] = self.controller.stats()  # the controller's own figures (policy: T_dec)
+        releases = self.unlock.releases if self.unlock is not None else []
+        summary["junction_unlocks"] = len(releases)  # SUMO drivers released from a junction lock (v2i2v.sim.unlock)
+        summary["junction_unlock_log"] = [dataclasses.asdict(r) for r in releases[:_UNLOCK_LOG]]
         if interrupted:
             summary.update(ended_by="interrupted", interrupted_by=interrupted_by)
         elif gridlock is not None:
@@ -458,6 +469,9 @@ class CoSimulation:
         else:
             summary["ended_by"] = "passages"
         return RunResult(summary=summary, passages=passages, events=self.events, interrupted=interrupted)
+
+
+_UNLOCK_LOG = 100  # releases listed one by one in a summary (all are counted)
 
 
 class _Terminated(KeyboardInterrupt):

@@ -49,6 +49,10 @@ class RunConfig:
     max_sim_time_s: float | None = None  # stop after this much simulated time [s] (default 300 s per passage)
     fallback_decel_mps2: float | None = None  # braking of a CAV with a stale command (default: its comfortable decel) [m/s^2]
     gridlock_s: float = 300.0  # stop the run when no passage has finished for this long while CAVs are in the net [s]
+    # SUMO's drivers locked inside a junction (each standing for a standing foe): after standing this long,
+    # one whose way is clear goes past them (v2i2v.sim.unlock); None: never. 30 s: a tenth of the gridlock
+    # check, and only standing foes are ever passed, so a driver yielding to moving traffic is not affected [s]
+    junction_unlock_s: float | None = 30.0
     # measure every CAV passage (PassageTracker: TTC, PET, DRAC, ...); False logs only the collisions
     # of CAVs, as "collision" events (the learning env, which computes its own reward)
     track_passages: bool = True
@@ -61,6 +65,8 @@ class RunConfig:
                 raise ValueError(f"{f.name} must be a finite number, got {value}")
         if self.gridlock_s <= 0:
             raise ValueError(f"gridlock_s must be positive, got {self.gridlock_s:g} s")
+        if self.junction_unlock_s is not None and self.junction_unlock_s <= 0:
+            raise ValueError(f"junction_unlock_s must be positive (or null: never), got {self.junction_unlock_s:g} s")
         if self.passages < 1:
             raise ValueError(f"passages must be at least 1, got {self.passages}")
         if self.radius_m is not None and self.radius_m <= 0:

@@ -471,6 +471,11 @@ class Simulation:
         """The foes SUMO's junction model lets driver ``vid`` ignore (``junctionModel.ignoreIDs``)."""
         self.api.vehicle.setParameter(vid, "junctionModel.ignoreIDs", " ".join(sorted(foes)))
 
+    def junction_foes(self, vid: str, range_m: float) -> tuple[str, ...]:
+        """Ids of the vehicles whose ways through the junctions ahead of ``vid`` (within ``range_m``)
+        cross or merge with its own, as SUMO's junction model sees them (``getJunctionFoes``)."""
+        return tuple(f[0] for f in self.api.vehicle.getJunctionFoes(vid, range_m))
+
     def signal_states(self) -> dict[str, str]:
         """State string of every traffic light (tls id -> one char per controlled link)."""
         tl = self.api.trafficlight

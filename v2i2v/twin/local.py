@@ -80,7 +80,7 @@ class LocalTwin:
         self._onboard_buffers: dict[str, LatencyBuffer[RoadUsers]] = {}
         self._reports: dict[str, RoadUsers] = {}
         self._broadcast_view: RoadUsers | None = None
-        self._ignore = IgnoreIdsCache()
+        self.ignore_ids = IgnoreIdsCache()  # HDVs' junctionModel.ignoreIDs (blindness; cosim adds lock releases)
         self._ticks = 0
         self.rsu_first_seen: dict[str, float] = {}  # road user id -> first time the RSU saw it [s]
         self.onboard_first_seen: dict[tuple[str, str], float] = {}  # (CAV, road user) -> first time [s]
@@ -156,7 +156,7 @@ class LocalTwin:
         if self.fused is not None and len(self.fused):
             self.broadcast.send(now, "rsu", "*", self.fused)
         if hdv_ids:
-            apply_ignore_ids(sim, hidden_foes([index[h] for h in hdv_ids], users, views.hdv), self._ignore)
+            apply_ignore_ids(sim, hidden_foes([index[h] for h in hdv_ids], users, views.hdv), self.ignore_ids)
 
     def onboard_view(self, cav_id: str, with_rsu: bool = False) -> RoadUsers:
         """What CAV ``cav_id``'s onboard stack sees: its own detections, plus the RSU's broadcast if ``with_rsu``."""
