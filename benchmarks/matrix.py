@@ -5,7 +5,7 @@
 
 Each (site, controller) is one ``v2i2v simulate`` process (libsumo: one simulation per
 process) with SSM logging every vehicle pair (threshold 3 s, range 50 m) into
-``<out>/<site>/<controller>/ssm.xml``; finished runs are reused on a rerun. Then one row per
+``<out>/<site>/<controller>.ssm.xml`` (beside the run folder); finished runs are reused on a rerun. Then one row per
 run: conflict rate (unique in-scope events per passage) and by type, collisions, mean
 travel time, DRAC mean and variance, the agreement of our vehicle conflict pairs with
 SSM's (precision / recall, and precision with a 0.1 s band above the threshold, :mod:`v2i2v.metrics.ssm`), the applied commands' age p50/p99

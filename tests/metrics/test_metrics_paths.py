@@ -11,6 +11,7 @@ from v2i2v.metrics.geometry import pair_ttc_and_gap
 from v2i2v.metrics.paths import polyline_path, straight_path
 from v2i2v.metrics.projection import _sampled_ttc, braking_contact, encounter_type, path_ttc, project
 from v2i2v.metrics.summary import summarize
+from v2i2v.sim.cosim import CoSimulation, RunConfig
 from v2i2v.world import Kind, footprints
 
 
@@ -189,3 +190,40 @@ def test_a_crossing_pair_braking_short_of_contact_is_no_conflict():
     assert [e.conflict_type for e in run(0.0)] == ["crossing"]
     assert run(-9.0) == []  # stops in 5.6 m, its front 8 m short of hdv0's way
     assert [e.conflict_type for e in run(-9.0, braking_gate=False)] == ["crossing"]
+
+
+# -- vehicle paths from the net (RoutePaths) against SUMO's own placement ---------------------
+# A path runs back over the lanes a vehicle came by, so a car whose front has just left a turn has its
+# rear on the turn, where SUMO places it; a path that went straight back along the new lane put such a
+# car's footprint up to 0.9 m and 24 degrees off SUMO's (tokushima), and its TTC with a car passing close
+# to its real rear was 0 (four false crossing conflicts in 200 tokushima passages under autoware, none
+# in SUMO's SSM device).
+
+JUST_PAST_M = 3.0  # a car's front this far into a lane after a junction has its rear on the junction [m]
+
+
+def test_footprint_now_is_sumos_for_cars_just_past_a_junction():
+    """tokushima, 120 s: every car whose front is in the first 3 m after the junction (no sideways
+    offset, moving) is projected where SUMO places it: centre within 0.15 m, heading within 1 degree."""
+    cosim = CoSimulation(RunConfig(site="tokushima", controller="rule", passages=10**6, seed=0))
+    cosim.start()
+    centre_err, heading_err = [], []
+    try:
+        for _ in range(2400):
+            cosim.step()
+            users = cosim.users
+            rows = [r for r in np.flatnonzero((users.kind == Kind.CAR) & (users.lane_pos < JUST_PAST_M)
+                                              & (users.speed > 0.5)).tolist()
+                    if users.lane[r] and not users.lane[r].startswith(":") and cosim.sim.route_index(users.ids[r]) > 0]
+            if not rows:
+                continue
+            rows = np.array(rows)
+            proj, _ = cosim.tracker._projection(users, rows)
+            keep = np.abs(proj.offset) < 0.05  # a sideways offset is placed apart (see v2i2v.metrics.projection)
+            centre_err += np.hypot(*(proj.centre0 - users.xy[rows]).T)[keep].tolist()
+            dh = np.degrees(proj.heading0 - users.heading[rows])
+            heading_err += np.abs((dh + 180.0) % 360.0 - 180.0)[keep].tolist()
+    finally:
+        cosim.close()
+    assert len(centre_err) > 100, "cars should leave the junction in 120 s"
+    assert max(centre_err) < 0.15 and max(heading_err) < 1.0, (max(centre_err), max(heading_err))

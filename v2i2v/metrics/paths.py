@@ -15,7 +15,12 @@ experimenter's view, not the twin's):
   path ends with that lane (then straight on): where and when the lane change
   happens is the driver's choice, so it is not predicted; once the vehicle is
   on the new lane, that lane's path takes over. (SUMO's SSM device does the
-  same: vehicles on adjacent lanes are not in conflict until one changes lane.);
+  same: vehicles on adjacent lanes are not in conflict until one changes lane.)
+  Behind the current lane the path runs back over the lanes the vehicle came
+  by (its route's edges before it, through the junction's internal lanes),
+  so a car whose front has just left a turn still has its rear on the turn,
+  as SUMO places it (its further lanes), not on a straight line back along
+  the new lane;
 - a person follows its current lane (sidewalk or crossing) in the direction it
   walks, then straight on; on a walking area (no line to follow) straight
   along its heading.
@@ -54,6 +59,7 @@ class Path:
     xy: np.ndarray  # (k, 2) points, first and last far out along the end segments [m]
     s: np.ndarray  # (k,) arc length of each point, 0 at the start of the current lane [m]
     lanes: tuple[str, ...] = ()  # lanes it runs over, current first (internal lanes included)
+    behind: tuple[str, ...] = ()  # lanes behind the current one that the path runs back over, nearest first
     reverse: bool = False  # a person walking against its lane's direction: arc length runs backwards
     crosswalks: tuple[tuple[str, float], ...] = ()  # (crosswalk lane, arc length where the path enters it)
     lane_geom_factor: float = 1.0  # shape length / SUMO length of the current lane (positions are scaled)
@@ -119,17 +125,19 @@ class RoutePaths:
     ``net`` is the site's sumolib net (internal lanes and crossings
     included); ``sim`` the :class:`~v2i2v.sim.simulation.Simulation` (started
     by the time paths are asked for), asked for a vehicle's route
-    (``route_edges``, ``route_index``) when it enters a lane; ``length_m`` how far ahead a vehicle path reaches.
+    (``route_edges``, ``route_index``) when it enters a lane; ``length_m`` how far ahead a vehicle path
+    reaches, ``behind_m`` how far behind the start of its current lane (at least the longest vehicle).
     """
 
-    def __init__(self, net: Any, sim: Any, length_m: float = 250.0) -> None:
+    def __init__(self, net: Any, sim: Any, length_m: float = 250.0, behind_m: float = 25.0) -> None:
         self.net = net
         self.sim = sim
         self.length_m = float(length_m)
+        self.behind_m = float(behind_m)
         self._cache: dict[str, tuple[tuple[str, bool], Path | None]] = {}
         # built paths by what they are built from (a person's: its lane and direction; a vehicle's: its
-        # lane and the route edges after it), shared by the road users that have the same: they are
-        # the same path, and building one (shapely's crosswalk test) costs more than a step's metrics
+        # lane and the route edges before and after it), shared by the road users that have the same: they
+        # are the same path, and building one (shapely's crosswalk test) costs more than a step's metrics
         self._built: dict[tuple[Any, ...], Path | None] = {}
         self._direction: dict[str, tuple[float, float]] = {}  # lane -> its shape's end minus its start
         self.crosswalks = tuple(
@@ -217,13 +225,17 @@ class RoutePaths:
         route = self.sim.route_edges(vid)
         index = self.sim.route_index(vid)
         ahead = tuple(route[index + 1:]) if index >= 0 else ()
-        key = ("vehicle", lane_id, ahead)
+        # the route edges behind the current lane, nearest first (on an internal lane SUMO's route
+        # index is still the edge it came from)
+        came = route[:index + 1] if lane_id.startswith(":") else route[:index]
+        behind = tuple(reversed(came)) if index >= 0 else ()
+        key = ("vehicle", lane_id, ahead, behind)
         path = self._built.get(key)
         if path is None:
-            path = self._built[key] = self._build_vehicle_path(lane_id, list(ahead))
+            path = self._built[key] = self._build_vehicle_path(lane_id, list(ahead), behind)
         return path
 
-    def _build_vehicle_path(self, lane_id: str, ahead: list[str]) -> Path:
+    def _build_vehicle_path(self, lane_id: str, ahead: list[str], behind: tuple[str, ...] = ()) -> Path:
         lane = self._lane(lane_id)
         lanes, shapes, total = [lane_id], [np.asarray(lane.getShape(), dtype=float)], _shape_length(lane.getShape())
         current = lane
@@ -239,7 +251,35 @@ class RoutePaths:
             total += _shape_length(current.getShape())
         path = polyline_path(np.concatenate(shapes), lanes=tuple(lanes), lane_geom_factor=_geom_factor(lane),
                              lane_length_m=lane.getLength())
-        return _with_crosswalks(path, self)
+        path = _with_crosswalks(path, self)
+        back = self._lanes_behind(lane, behind)
+        if not back:
+            return path
+        # the same path ahead (its crosswalks too, all ahead of the current lane's start), with the lanes
+        # behind put in front of it; arc length 0 stays at the current lane's start
+        back_shapes = [np.asarray(b.getShape(), dtype=float) for b in reversed(back)]
+        full = polyline_path(np.concatenate(back_shapes + shapes), lanes=path.lanes,
+                             behind=tuple(b.getID() for b in back), crosswalks=path.crosswalks,
+                             lane_geom_factor=path.lane_geom_factor, lane_length_m=path.lane_length_m)
+        start = _shape_length(np.concatenate(back_shapes + [shapes[0][:1]]))  # to the current lane's first point
+        return replace(full, s=full.s - start)
+
+    def _lanes_behind(self, lane: Any, behind: tuple[str, ...]) -> list[Any]:
+        """The lanes a vehicle on ``lane`` came by, nearest first, back over the route edges ``behind``
+        (nearest first) until they cover ``behind_m``; [] where none is known (the first route edge)."""
+        out: list[Any] = []
+        edges, need, current = list(behind), self.behind_m, lane
+        while need > 0 and edges:
+            internal = current.getEdge().getFunction() == "internal"
+            came = [c for c in current.getIncoming(onlyDirect=not internal) if _origin_edge(c) == edges[0]]
+            if not came:
+                break
+            current = came[0]
+            if current.getEdge().getFunction() != "internal":
+                edges.pop(0)
+            out.append(current)
+            need -= _shape_length(current.getShape())
+        return out
 
     def _next_lane(self, lane: Any, ahead: list[str]) -> Any | None:
         """The lane after ``lane`` on the way to the route edges ``ahead``."""
@@ -274,6 +314,19 @@ def _with_crosswalks(path: Path, paths: RoutePaths) -> Path:
     if not found:
         return path
     return replace(path, crosswalks=tuple(sorted(found, key=lambda c: c[1])))
+
+
+def _origin_edge(lane: Any) -> str | None:
+    """The normal edge a lane is reached from: its own for a normal lane; for an internal lane, the edge of
+    the lane its connection starts at (back over a chain of internal lanes); None if it has none."""
+    for _ in range(8):  # a chain of internal lanes is a few long
+        if lane.getEdge().getFunction() != "internal":
+            return lane.getEdge().getID()
+        came = lane.getIncoming()
+        if not came:
+            return None
+        lane = came[0]
+    return None
 
 
 def _shape_length(shape: Any) -> float:
