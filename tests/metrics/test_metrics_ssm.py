@@ -16,10 +16,18 @@ projection: a merging or crossing pair counts only if it is on a collision
 course with the decelerations under way (``MetricsConfig.braking_gate``, SSM's
 arrival-time estimate), and a vehicle with a lane change still to make is
 projected along its own lane (SSM: vehicles on adjacent lanes are not in
-conflict until one changes lane). A difference that remains by design: SSM
-drops a leader once it has entered a junction lane off its follower's route,
-while our footprints still see its rear on the follower's way (a diverging
-pair; one on campus under rsu-fcfs in 30 passages).
+conflict until one changes lane). Differences that remain by design, each traced
+pair by pair on 200-passage tokushima and campus runs under autoware (every pair
+only we log is one of them, or at SSM's threshold):
+
+- SSM drops a leader once its front has entered a junction lane off its
+  follower's route, while our footprints still see its rear on the follower's
+  way (SSM: type 18, "passed"; the real gaps then closed to 2.2-2.7 m);
+- SSM puts every vehicle on its lane's centre line: a car riding 0.6 m off it
+  (passing a bike) is missed, where the real boxes came within 0.07 m;
+- SSM places a crossing or merging conflict at one point of the centre lines,
+  where the footprints may meet metres before it (2.9 m and 5.8 m away in the
+  two pairs traced; the real gaps closed to 0.39 m and 0.69 m).
 """
 
 import math
