@@ -256,7 +256,10 @@ def run_processes(jobs: list[Job], todo: list[int], workers: int, overwrite: boo
     queue = list(todo)
     running: dict[int, tuple[Any, Any]] = {}  # job index -> (process, connection)
     errors: dict[int, str] = {}
-    previous = signal.getsignal(signal.SIGINT), signal.signal(signal.SIGTERM, _raise_terminated)
+    # Ctrl-C raises KeyboardInterrupt even where the batch inherited SIGINT ignored (a shell script's
+    # background job, `cmd &`, starts with it ignored, and Python then installs no handler of its own)
+    previous = (signal.signal(signal.SIGINT, signal.default_int_handler),
+                signal.signal(signal.SIGTERM, _raise_terminated))
     try:
         while queue or running:
             while queue and len(running) < max(workers, 1):
@@ -393,7 +396,10 @@ def run_ray(jobs: list[Job], todo: list[int], workers: int, address: str | None,
         pending[task.remote(jobs[i])] = i
         on_event("start", i, outcomes[i].attempts)
 
-    previous = signal.getsignal(signal.SIGINT), signal.signal(signal.SIGTERM, _raise_terminated)
+    # Ctrl-C raises KeyboardInterrupt even where the batch inherited SIGINT ignored (a shell script's
+    # background job, `cmd &`, starts with it ignored, and Python then installs no handler of its own)
+    previous = (signal.signal(signal.SIGINT, signal.default_int_handler),
+                signal.signal(signal.SIGTERM, _raise_terminated))
     try:
         for i in todo:
             submit(i)
