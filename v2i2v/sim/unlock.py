@@ -84,16 +84,20 @@ class JunctionUnlock:
         """One step: forget drivers that left, release new ones. ``sim`` is the
         :class:`~v2i2v.sim.simulation.Simulation` (junction foes). True if :meth:`ignored` changed."""
         now = float(users.time_s)
-        rows = users.index()
         lanes = users.lane if users.lane else ("",) * len(users)
-        changed = False
+        # every step: the SUMO drivers at a standstill, in one vector test, then their lanes
+        still = (users.speed < _STANDSTILL_MPS) & ~users.is_cav & np.isin(users.kind, _SUMO_DRIVEN)
         standing = {}
-        for i, vid in enumerate(users.ids):
-            if (int(users.kind[i]) in _SUMO_DRIVEN and not users.is_cav[i] and float(users.speed[i]) < _STANDSTILL_MPS
-                    and self.map.movement_of(lanes[i]) is not None):
+        for i in np.flatnonzero(still).tolist():
+            if self.map.movement_of(lanes[i]) is not None:
+                vid = users.ids[i]
                 standing[vid] = self._standing_since.get(vid, now)
         self._standing_since = standing
         self._tried &= set(standing)  # a driver that moved may be released again
+        if not standing and not self._released:
+            return False  # nobody stands in a junction and nobody is released: the usual step
+        rows = users.index()
+        changed = False
         for junction, (vid, foes) in list(self._released.items()):
             i = rows.get(vid)
             if i is None or self.map.movement_of(lanes[i]) is None:
