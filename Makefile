@@ -36,10 +36,14 @@ eval: $(STAMP)
 	    --passages 2000 --workers $(EVAL_WORKERS) --out $(EVAL_OUT) $(if $(EVAL_POLICY),--policy $(EVAL_POLICY))
 	$(BIN)/v2i2v report $(EVAL_OUT)
 
-# the generated test layouts (tests/layouts), every controller, 100 passages each, seed 0, one run at a time;
-# rerunning reuses finished runs
+# the generated test layouts (tests/layouts), every controller, LAYOUT_PASSAGES each (issue 10's target is 500:
+# `make layouts LAYOUT_PASSAGES=500 LAYOUTS_OUT=runs/layouts500`, about 2 h on one core; at 2cd33a5 three of the
+# crossroads runs under autoware/coop-perception gridlock there and two have a CAV-CAV collision), seed 0, one
+# run at a time; rerunning reuses finished runs
+LAYOUT_PASSAGES ?= 100
+LAYOUTS_OUT ?= runs/layouts
 layouts: $(STAMP)
-	$(BIN)/python benchmarks/layouts.py --out runs/layouts --passages 100 --seed 0
+	$(BIN)/python benchmarks/layouts.py --out $(LAYOUTS_OUT) --passages $(LAYOUT_PASSAGES) --seed 0
 
 # the wheel (bundled sites included, see setup.py) into dist/; no build isolation, so no download
 dist: $(STAMP)

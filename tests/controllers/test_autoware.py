@@ -451,3 +451,65 @@ def test_moves_in_ahead_of_a_standing_follower_once_it_has_waited():
                 for t in np.arange(0.0, 3.0, 0.1)]
         assert all(c.lane_change == 0 for c in cmds[:15])  # it waits deadlock_wait_s first
         assert (cmds[-1].lane_change == +1 and cmds[-1].accel_mps2 > 0.0) == changes
+
+
+def _knot(site: Site, planner: OnboardPlanner, seconds: float) -> tuple[np.ndarray, float, list]:
+    """Hyogo, the end of the acceleration lane, as a perturbed hyogo run gridlocked there: an HDV stands
+    with its front at the end of accel_1, 1.4 m over towards the main road's kerb lane accel_2 and
+    turned 8 degrees into it, waiting for room there; beside it the CAV (route main) stands on accel_2,
+    its front 3.6 m behind the HDV's, the HDV's front corner 0.05 m clear of the CAV's side. The CAV is
+    driven under the planner's commands: along its path by its acceleration, and sideways towards the
+    commanded offset as SUMO's sublane model moves an onboard-driven car (no faster than 0.3 times its
+    speed, not at all standing). Returns the CAV's path distance at every step, the least distance
+    between the two footprints [m] and the commands."""
+    import shapely
+
+    from v2i2v.world import footprints
+
+    (x0, y0), (x1, y1) = site.net.getLane("accel_1").getShape()[:2]
+    along = np.array([x1 - x0, y1 - y0]) / math.hypot(x1 - x0, y1 - y0)
+    higher = np.array([along[1], -along[0]])  # towards accel_2 and accel_3 (lane index up), left-hand net
+    assert site.net.getLane("accel_2").getShape()[0][1] < y0  # (accel_2 lies that way)
+    front = np.array(site.net.getLane("accel_1").getShape()[-1]) + 1.4 * higher
+    turn = math.radians(8.0)
+    heading = math.atan2(along[1], along[0]) - turn  # nose towards accel_2
+    centre = front - 2.25 * np.array([math.cos(heading), math.sin(heading)])
+    hdv = dict(id="hdv", kind=Kind.CAR, x=centre[0], y=centre[1], heading=heading, speed=0.0, length=4.5,
+               width=1.8, lane="accel_1", pos=site.net.getLane("accel_1").getLength(), cav=False)
+    s, v, lat, cmd = 56.4, 0.0, 0.0, None
+    trace, cmds, closest = [], [], math.inf
+    for k in range(round(seconds / DT)):
+        ego = on_path(site, planner, "ego", "main", "accel_2", s, v)
+        ego["x"], ego["y"] = ego["x"] + lat * higher[0], ego["y"] + lat * higher[1]
+        everyone = users([ego, hdv], time_s=k * DT)
+        boxes = shapely.polygons(footprints(everyone.xy, everyone.heading, everyone.length, everyone.width))
+        closest = min(closest, float(shapely.distance(boxes[0], boxes[1])))
+        if k % 2 == 0:
+            cmd = planner.plan("ego", everyone, users([hdv], time_s=k * DT), site.route("main"))
+            cmds.append(cmd)
+        target = cmd.offset_m if cmd.offset_m is not None else 0.0
+        lat += float(np.clip(target - lat, -0.3 * v * DT, 0.3 * v * DT))
+        v_new = max(0.0, v + cmd.accel_mps2 * DT)
+        s += (v + v_new) / 2.0 * DT
+        v = v_new
+        trace.append(s)
+    return np.array(trace), closest, cmds
+
+
+def test_moves_sideways_past_a_driver_half_way_into_its_lane():
+    """The HDV waits for the room the CAV stands in, the CAV for the HDV's nose in its corridor: a wait
+    cycle (the HDV beside it on a neighbouring lane waits for it) whose only CAV has no room past the
+    nose at ``deadlock_margin_m``. After ``deadlock_wait_s`` it asks for a move sideways away from the
+    HDV (towards the higher lane index), creeps while it moves over, and passes, the footprints never
+    closer than where it stood; without the move (``nudge_max_m=0``) it stands for good."""
+    site = load_site("hyogo")
+    trace, closest, cmds = _knot(site, OnboardPlanner(site, DT, AutowareParams(nudge_max_m=0.0)), 10.0)
+    assert trace[-1] - trace[0] < 0.5 and all(c.offset_m is None for c in cmds)
+    trace, closest, cmds = _knot(site, planner_for(site), 10.0)
+    offsets = [c.offset_m for c in cmds if c.offset_m is not None]
+    assert offsets and 0.0 < offsets[0] < 0.3  # away from the HDV, no further than it needs
+    first = next(k for k, c in enumerate(cmds) if c.offset_m is not None) * 2 * DT
+    assert first >= AutowareParams().deadlock_wait_s - 1e-9
+    assert trace[-1] > 56.4 + 4.5 + 3.6  # its rear past the HDV's front
+    assert closest > 0.045  # never closer than where it stood (0.05 m, corner to side)
+    assert cmds[-1].offset_m is None  # past it: back to the centre of its lane

@@ -189,6 +189,10 @@ class AutowareParams:
     deadlock_members: int = 4  # longest cycle looked for [vehicles]
     deadlock_reach_m: float = 5.0  # a standing leader closer than this holds it (is waited for) [m]
     deadlock_margin_m: float = 0.1  # lateral clearance it keeps to the footprints of the cycle it breaks [m]
+    # ... and where that leaves it no room (a driver beside it half-way into its lane, waiting for the
+    # room it stands in), it first moves sideways in its own lane, away from them, this far at most,
+    # until it has that clearance (0: it does not) [m]
+    nudge_max_m: float = 0.7
 
 
 @dataclass
@@ -200,10 +204,15 @@ class _Memory:
     lc_target: str | None = None  # the lane it is changing to
     lc_wait_since: float | None = None  # when it came to stand waiting to change lanes [s]
     breaking: frozenset[str] = frozenset()  # the vehicles of the wait cycle it goes first through
+    # (offset from its lane's centre [m, + towards the higher lane index], its edge, path distance its
+    # front reaches when it has passed them [m], the cycle's members) of a move sideways past a wait
+    # cycle's footprints (SUMO moves a car sideways only while it rolls: it creeps meanwhile)
+    nudge: tuple[float, str, float, frozenset[str]] | None = None
 
     def copy(self) -> "_Memory":
         """A copy to try a decision on."""
-        return _Memory(dict(self.stop_signs), self.wait_since, self.lc_target, self.lc_wait_since, self.breaking)
+        return _Memory(dict(self.stop_signs), self.wait_since, self.lc_target, self.lc_wait_since, self.breaking,
+                       self.nudge)
 
 
 _WAIT_FRESH_S = 0.5  # a recorded wait older than this is out of date (its CAV left or moved) [s]
@@ -516,6 +525,12 @@ class OnboardPlanner:
         state = _Ego(ego, ego.path.front_s(lane_pos), v, length, float(truth.width[i]), lane_pos,
                      (float(truth.xy[i, 0] + math.cos(truth.heading[i]) * length / 2.0),
                       float(truth.xy[i, 1] + math.sin(truth.heading[i]) * length / 2.0)))
+        if mem.nudge is not None and (mem.nudge[1] != ego.edge or state.s_f >= mem.nudge[2]):
+            mem.nudge = None  # past them (or off that edge): SUMO's stack centres it again
+        if mem.nudge is not None:  # moving sideways past them, it keeps deadlock_margin_m to them and creeps
+            passing = frozenset(x for x in mem.nudge[3] if x in scene.row)
+            a, lc, _ = self._decide(state, scene, now, mem, relax=passing)
+            return self._command(a, lc, mem)
         # Standing members of the wait cycle it is breaking: it goes on past them while they block it.
         breaking = frozenset(x for x in mem.breaking
                              if x in scene.row and scene.speed[scene.row[x]] < _STANDSTILL_MPS)
@@ -524,13 +539,13 @@ class OnboardPlanner:
             a, lc, blockers = self._decide(state, scene, now, trial)
             if blockers & breaking:
                 a, lc, _ = self._decide(state, scene, now, mem, relax=breaking)
-                return Command(float(min(self.a_max, max(-self.b_emergency, a))), lc)
+                return self._command(a, lc, mem)
             self._memory[ego_id] = mem = trial  # they no longer hold it: the cycle is broken
         mem.breaking = frozenset()
         a, lc, blockers = self._decide(state, scene, now, mem)
         if v >= _STANDSTILL_MPS or not blockers:
             self._waits.pop(ego_id, None)
-            return Command(float(min(self.a_max, max(-self.b_emergency, a))), lc)
+            return self._command(a, lc, mem)
         # Standing for vehicles: recorded for the others' deadlock checks; in a cycle of waits, the
         # member that should goes first.
         old = self._waits.get(ego_id)
@@ -546,7 +561,41 @@ class OnboardPlanner:
                 if self._mover(cycle, scene) == ego_id:
                     mem.breaking = members
                     a, lc, _ = self._decide(state, scene, now, mem, relax=members)
-        return Command(float(min(self.a_max, max(-self.b_emergency, a))), lc)
+                elif held and mem.nudge is None and p.nudge_max_m > 0.0:
+                    mem.nudge = self._nudge(state, scene, members, lane)
+        return self._command(a, lc, mem)
+
+    def _command(self, a: float, lc: int, mem: _Memory) -> Command:
+        return Command(float(min(self.a_max, max(-self.b_emergency, a))), lc,
+                       offset_m=mem.nudge[0] if mem.nudge is not None else None)
+
+    def _nudge(self, st: _Ego, scene: _Scene, members: frozenset[str],
+               lane: str) -> tuple[float, str, float, frozenset[str]] | None:
+        """The move sideways (see :attr:`_Memory.nudge`) within its lane that clears, by
+        ``deadlock_margin_m``, the footprints of the standing ``members`` of a wait cycle that reach
+        into its corridor from a neighbouring lane of its edge (all from one side); None if there
+        are none, or its lane leaves no room for the move."""
+        p = self.params
+        if not lane or lane[0] == ":":
+            return None
+        edge, _, index = lane.rpartition("_")
+        rows = [scene.row[x] for x in sorted(members) if x in scene.row
+                and scene.lane[scene.row[x]].rpartition("_")[0] == edge and scene.lane[scene.row[x]] != lane]
+        sides = {int(scene.lane[r].rpartition("_")[2]) < int(index) for r in rows}
+        if len(sides) != 1:
+            return None
+        direction = 1.0 if sides.pop() else -1.0  # away from them: + towards the higher lane index
+        s_pts, lat, _ = _project(st.ego.line, np.vstack([_outlines(scene, rows), [st.front_xy]]))
+        lat_ego, s_pts, lat = float(lat[-1]), s_pts[:-1], lat[:-1]
+        alongside = (s_pts > st.s_f - st.length) & (s_pts < st.s_f + p.deadlock_reach_m)
+        if not alongside.any():
+            return None
+        reach = float(np.abs(lat[alongside] - lat_ego).min())  # their nearest point to its centreline [m]
+        need = st.width / 2.0 + p.deadlock_margin_m + 0.05 - reach  # 5 cm more, so the margin test passes
+        room = max(0.0, (self.map.net.getLane(lane).getWidth() - st.width) / 2.0)
+        if need <= 0.0 or need > min(room, p.nudge_max_m):
+            return None
+        return direction * need, edge, float(s_pts.max()) + st.length, members
 
     def _decide(self, st: _Ego, scene: _Scene, now: float, mem: _Memory,
                 relax: frozenset[str] = frozenset()) -> tuple[float, int, set[str]]:
@@ -597,7 +646,11 @@ class OnboardPlanner:
     def _waits_for(self, x: str, ego_id: str, st: _Ego, scene: _Scene, now: float) -> frozenset[str]:
         """Whom vehicle ``x`` stands for: what its planner recorded (a CAV this planner drives), else,
         for a standing vehicle it does not drive (an HDV), the ego where the junction's right of way
-        makes ``x``'s movement yield to the ego's and neither has left their shared area."""
+        makes ``x``'s movement yield to the ego's and neither has left their shared area, or where
+        ``x`` stands beside it on a neighbouring lane of the ego's edge, its rear behind the ego's
+        front and its front ahead of the ego's rear (a driver half-way into the ego's lane, who
+        waits for the room the ego stands in: at the end of hyogo's acceleration lane such a pair
+        stood for good)."""
         w = self._waits.get(x)
         if w is not None:
             return w.on if now - w.at <= _WAIT_FRESH_S else frozenset()
@@ -608,6 +661,10 @@ class OnboardPlanner:
         if lane in st.ego.lanes:
             return frozenset()  # ahead on its own lanes: a leader waits for others, not for the ego
         pos = next((q for q, rr in scene.occupancy.get(lane, ()) if rr == r), 0.0)
+        if lane.rpartition("_")[0] == st.ego.edge and pos - scene.length[r] < st.lane_pos < pos + st.length:
+            # beside it on a neighbouring lane (and in its way, or the ego would not wait for it):
+            # a SUMO driver half-way into the ego's lane waits for the room the ego stands in
+            return frozenset((ego_id,))
         for fp, shared in self._foe_paths(st.ego.path, lane):
             s_foe = fp.front_s(pos)
             for sh in shared:
@@ -749,12 +806,7 @@ class OnboardPlanner:
         The nearest point of a footprint inside the corridor lies on the footprint's outline, so the
         outline is sampled (every 0.5 m at most) and each sample projected on the path."""
         k = len(rows)
-        corners = footprints(np.array([(scene.x[r], scene.y[r]) for r in rows]),
-                             np.array([scene.heading[r] for r in rows]), np.array([scene.length[r] for r in rows]),
-                             np.array([scene.width[r] for r in rows]))  # (k, 4, 2)
-        t = _OUTLINE_T[None, None, :, None]  # (1, 1, q, 1)
-        outline = corners[:, :, None, :] + t * (corners[:, _NEXT_CORNER] - corners)[:, :, None, :]  # np.roll(-1), cheaper
-        s, lat, _ = _project(line, outline.reshape(-1, 2))  # (k * 4 * q,)
+        s, lat, _ = _project(line, _outlines(scene, rows))  # (k * 4 * q,)
         s, lat = s.reshape(k, -1), lat.reshape(k, -1)
         inside = (np.abs(lat - lat_ego) <= ego_width / 2.0 + margin[:, None]) & (s > s_f)
         return np.where(inside, s - s_f, np.inf).min(axis=1)
@@ -1054,6 +1106,18 @@ class OnboardPlanner:
 
 _OUTLINE_T = np.linspace(0.0, 1.0, 9, endpoint=False)  # where along each footprint side it is sampled [-]
 _NEXT_CORNER = [1, 2, 3, 0]  # the corner each footprint side runs to
+
+
+def _outlines(scene: _Scene, rows: list[int]) -> np.ndarray:
+    """(k * 4 * q, 2) points along the outlines of the footprints of the vehicles in ``rows`` (every
+    0.5 m at most)."""
+    corners = footprints(np.array([(scene.x[r], scene.y[r]) for r in rows]),
+                         np.array([scene.heading[r] for r in rows]), np.array([scene.length[r] for r in rows]),
+                         np.array([scene.width[r] for r in rows]))  # (k, 4, 2)
+    t = _OUTLINE_T[None, None, :, None]  # (1, 1, q, 1)
+    # corners[:, _NEXT_CORNER] is np.roll(corners, -1, axis=1), cheaper
+    outline = corners[:, :, None, :] + t * (corners[:, _NEXT_CORNER] - corners)[:, :, None, :]
+    return outline.reshape(-1, 2)
 
 
 def _project(line: _PathLine, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -36,6 +36,10 @@ class Command:
     # lateral action in [-1, 1]: the share of the car's lateral speed limit, + towards the higher
     # lane index (v2i2v.controllers.lateral maps it to a lateral speed) [-]
     lateral: float = 0.0
+    # the onboard planner's only: the offset from the centre of its lane it keeps for now (a move
+    # sideways past a standing car that reaches into its lane) [m, + towards the higher lane index];
+    # None: the centre
+    offset_m: float | None = None
     # time of the state it was computed from (the oldest detection of the view) [s];
     # None: the co-simulation stamps it with the view the controller decided on
     state_s: float | None = None

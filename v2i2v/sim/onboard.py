@@ -123,10 +123,15 @@ class OnboardStack:
                     self.lane_changes[vid] = (edge, int(index) + int(cmd.lane_change))
                 elif not cmd.lane_change and vid in self.lane_changes and self.lane_changes[vid][1] != int(index):
                     self.lane_changes[vid] = (edge, int(index))  # called off: back to the middle of its lane
-                elif tick and vid not in self.lane_changes and abs(sim.lateral_lane_position_m(vid)) > 0.1:
+                elif tick and vid not in self.lane_changes and cmd.offset_m is None \
+                        and abs(sim.lateral_lane_position_m(vid)) > 0.1:
                     self.lane_changes[vid] = (edge, int(index))  # off its lane's centre (after an RSU-driven change)
             if vid in self.lane_changes:
                 self._lane_change(vid, edge, index)
+            elif cmd.offset_m is not None and edge and not lane.startswith(":"):
+                off = cmd.offset_m - sim.lateral_lane_position_m(vid)  # a move sideways in its lane
+                if abs(off) > 0.01:
+                    sim.move_laterally(vid, off)
 
     def _lane_change(self, vid: str, edge: str, index: str) -> None:
         """Carry a commanded lane change through, as a lateral move to the target lane's centre
