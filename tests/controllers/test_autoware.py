@@ -513,3 +513,123 @@ def test_moves_sideways_past_a_driver_half_way_into_its_lane():
     assert trace[-1] > 56.4 + 4.5 + 3.6  # its rear past the HDV's front
     assert closest > 0.045  # never closer than where it stood (0.05 m, corner to side)
     assert cmds[-1].offset_m is None  # past it: back to the centre of its lane
+
+
+def _generated(name: str, tmp_path_factory) -> Site:
+    """Generated layout ``name`` (tests/layouts/generate_layouts.py), written into a tmp folder."""
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    gen = sys.modules.get("generate_layouts")
+    if gen is None:
+        path = Path(__file__).resolve().parents[1] / "layouts" / "generate_layouts.py"
+        spec = importlib.util.spec_from_file_location("generate_layouts", path)
+        gen = importlib.util.module_from_spec(spec)
+        sys.modules[spec.name] = gen  # its dataclasses look their module up there
+        spec.loader.exec_module(gen)
+    return gen.write_layout(name, tmp_path_factory.mktemp(name))
+
+
+@pytest.fixture(scope="module")
+def cross45(tmp_path_factory) -> Site:
+    """The generated 45-degree crossroads: the minor road (n-s) crosses the main road (w-e) along a
+    long, slanted junction; one lane each way, left-hand."""
+    return _generated("cross45", tmp_path_factory)
+
+
+@pytest.fixture(scope="module")
+def cross60(tmp_path_factory) -> Site:
+    """The generated 60-degree crossroads."""
+    return _generated("cross60", tmp_path_factory)
+
+
+def test_an_area_it_is_in_does_not_hide_the_merge_ahead(cross45):
+    """cross45, coop-perception, seed 0, t = 4512 s: the minor road's through CAV (n_s) is 14.5 m into
+    the junction at 3.5 m/s, its body in the areas where it crosses the main road's lanes, 4.8 m
+    short of the merge onto s_out; the main road's right-turner (w_s, a CAV with the right of way)
+    is 1.2 m short of the same merge at 1.9 m/s. Alone, the turner makes it stop before the merge.
+    A car coming on the main road (w_e) threatens an area the CAV is already in, which it can only
+    clear: that area became the first blocked area, the CAV went on ("inside: go on", as it did for
+    a first blocked area past its point of no return) past the merge it had to stop for, and the two
+    CAVs collided in it."""
+    site = cross45
+    planner = planner_for(site)
+    ego = on_path(site, planner, "ego", "n_s", ":C_4_0", 14.5, 3.5)
+    turner = on_path(site, planner, "turner", "w_s", ":C_8_0", 12.2, 1.9)
+    coming = on_path(site, planner, "coming", "w_e", "w_in_1", site.net.getLane("w_in_1").getLength() - 20.0,
+                     10.0, cav=False)
+
+    def accel(others: list[dict]) -> float:
+        fresh = planner_for(site)
+        return fresh.plan("ego", users([ego, *others]), users(others), site.route("n_s")).accel_mps2
+
+    free, alone, both = accel([]), accel([turner]), accel([turner, coming])
+    assert alone < -1.0 < free  # it stops for the turner before the merge
+    assert both <= alone + 1e-9  # and the car coming for an area it is in does not release it
+
+
+def test_in_the_junction_the_cav_with_the_right_of_way_goes_first_through_the_merge(cross45):
+    """The same pair standing in the junction (as after the two stopped for each other): the main
+    road's right-turner has the right of way over the minor road's through car at the merge onto
+    s_out. Each is in the junction, so each counted the other as committed and stopped for it; once
+    both stood, both went again. The through CAV, which can still stop before the merge, is left to
+    stop for the turner: the turner reaches s_out first, the footprints well apart."""
+    site = cross45
+    cavs = {"through": ("n_s", ":C_4_0", 14.5), "turner": ("w_s", ":C_8_0", 12.2)}
+    planner = planner_for(site)
+    trace, closest = drive_together(site, planner, cavs, [], 12.0)
+    exits = {vid: int(np.argmax(trace[vid] > site.net.getLane(cavs[vid][1]).getLength() + 0.5)) for vid in cavs}
+    assert all(trace[vid][-1] > site.net.getLane(cavs[vid][1]).getLength() + 10.0 for vid in cavs)  # both out
+    assert exits["turner"] < exits["through"]
+    assert closest > 1.5
+
+
+def test_an_area_past_its_point_of_no_return_does_not_hide_the_merge_ahead(cross60):
+    """cross60, autoware, seed 0, t = 4490.6 s: the minor road's through CAV (s_n) has just crossed its
+    stop line at 8.1 m/s (it had taken a gap on a constant-speed prediction of the right-turner,
+    which was pulling away from a standstill); the main road's right-turner (e_n, a CAV with the
+    right of way, in the junction at 2.7 m/s) comes to their merge onto n_out, 13 m ahead of the
+    through CAV, which can still stop before it. A main-road car coming from the west, which can
+    still stop, blocks the crossings just ahead that the CAV can no longer stop before: those it
+    goes on through, but it must still stop before the merge (it went on, and they collided)."""
+    site = cross60
+    planner = planner_for(site)
+    ego = on_path(site, planner, "ego", "s_n", ":C_10_0", 0.9, 8.1)
+    turner = on_path(site, planner, "turner", "e_n", ":C_2_0", 7.2, 2.7)
+    coming = on_path(site, planner, "coming", "w_e", "w_in_1", site.net.getLane("w_in_1").getLength() - 30.0,
+                     8.0, cav=False)
+
+    def accel(others: list[dict]) -> float:
+        return planner_for(site).plan("ego", users([ego, *others]), users(others), site.route("s_n")).accel_mps2
+
+    free, alone, coming_only, both = accel([]), accel([turner]), accel([coming]), accel([turner, coming])
+    assert alone < -1.0 < free  # it stops for the turner before the merge
+    assert coming_only == pytest.approx(free)  # past the point of no return for the car that can stop: on
+    assert both <= alone + 1e-9  # and that car does not release it from the turner
+
+
+def test_inside_one_conflict_area_it_still_waits_before_the_next(cross60):
+    """cross60, as its coop-perception run gridlocked at t = 1720 s: the minor road's right-turner (s_e:
+    across the main road's westbound lane, then almost head-on past the opposite through movement n_s
+    along a long, slanted area) stands with its front 1 cm into the area it shares with the westbound
+    stream, whose car (frozen, coming into the junction) it waits for; half a metre ahead begins the
+    area it shares with n_s, where the opposite CAV, with the right of way, drives through. Being in the
+    first area must not let it into the second: it waits at its edge till the other has passed, then
+    goes. (Before, the blocked area it was in hid the later ones: it drove in, and the two stood nose to
+    nose 1.8 m apart, neither with room past the other, for good, as in the run.)"""
+    planner = planner_for(cross60)
+    turner = planner.map.path(cross60.route("s_e").edges, ":C_11_0")
+    shared = {planner.map.areas[k].lanes: s_in for k, s_in, _ in turner.areas}
+    westbound, opposite = shared[(":C_1_0", ":C_11_0")], shared[(":C_4_0", ":C_11_0")]
+    assert 0.0 < opposite - westbound < 1.0  # the second area begins just past the first
+    main_car = vehicle(cross60, "main", ":C_1_0", 1.0, 3.0)  # westbound, just into the junction
+    # the through CAV's front is past its own area with the westbound car's lane (10.18 m along n_s)
+    cavs = {"turner": ("s_e", ":C_11_0", westbound + 0.01), "through": ("n_s", ":C_4_0", 10.5)}
+    trace, closest = drive_together(cross60, planner, cavs, [main_car], 20.0)
+    through = planner.map.path(cross60.route("n_s").edges, ":C_4_0")
+    out = next(s_out for k, _, s_out in through.areas if planner.map.areas[k].lanes == (":C_4_0", ":C_11_0"))
+    assert trace["through"][-1] > 30.0  # the through CAV has left the junction
+    inside = trace["through"] - 4.5 < out  # while its rear is in the area they share
+    assert (trace["turner"][inside] < opposite).all()  # the turner stays out of it
+    assert trace["turner"][-1] > 25.0 and closest > 0.3  # then goes through behind it

@@ -18,7 +18,12 @@ only its own route. Each decision it takes the most restrictive of
   and stops before the area otherwise. Priority follows the junction's right of
   way (SUMO's response matrix, and the signal): with priority it does not yield
   to a foe that can still stop for it, only to one already in the junction or
-  too close and fast to stop;
+  too close and fast to stop (a CAV of the same planner whose movement yields to
+  its own and that stops for it is left to stop, while it still can, wherever it
+  is: else two CAVs in the junction each stop for the other, both go once both
+  stand, and meet); it stops before the first such area it can still stop
+  before: one it is in, or past the point of no return for, it goes on through,
+  and beyond it only foes that cannot give way stop it;
 - a stop for a pedestrian on, or within reach of and walking onto, a crosswalk of
   its path whose occupancy overlaps its own (it does not stop for one it cannot
   see: that is the point of the baseline);
@@ -319,6 +324,7 @@ class _Ego:
     lane_pos: float  # its front's SUMO lane position [m]
     # the middle of its front bumper [m] (on its path, where the centre may lie behind the path's start)
     front_xy: tuple[float, float]
+    vid: str = ""  # its id
 
 
 class OnboardPlanner:
@@ -340,6 +346,8 @@ class OnboardPlanner:
         self.map: ConflictMap = conflict_map(site)
         self._memory: dict[str, _Memory] = {}
         self._waits: dict[str, _Wait] = {}  # standing CAVs' waits for vehicles, by id
+        # each CAV's latest plain decision: (ids of the vehicles it stops for, when) [s]
+        self._stops_for: dict[str, tuple[frozenset[str], float]] = {}
         self._ego_paths: dict[tuple[str, str], _EgoPath | None] = {}
         self._foes: dict[tuple[int, str], tuple[tuple[LanePath, tuple[_Shared, ...]], ...]] = {}
         self._upstream: dict[str, tuple[tuple[str, float], ...]] = {}
@@ -487,6 +495,7 @@ class OnboardPlanner:
         """Drop a CAV's memory (it left the network, or someone else drives it now)."""
         self._memory.pop(vid, None)
         self._waits.pop(vid, None)
+        self._stops_for.pop(vid, None)
 
     def _signal(self, lane: str, now: float) -> str:
         if self.signal_state is None:
@@ -524,7 +533,7 @@ class OnboardPlanner:
             return Command(float(min(self.a_max, max(-self.b_emergency, a))))
         state = _Ego(ego, ego.path.front_s(lane_pos), v, length, float(truth.width[i]), lane_pos,
                      (float(truth.xy[i, 0] + math.cos(truth.heading[i]) * length / 2.0),
-                      float(truth.xy[i, 1] + math.sin(truth.heading[i]) * length / 2.0)))
+                      float(truth.xy[i, 1] + math.sin(truth.heading[i]) * length / 2.0)), ego_id)
         if mem.nudge is not None and (mem.nudge[1] != ego.edge or state.s_f >= mem.nudge[2]):
             mem.nudge = None  # past them (or off that edge): SUMO's stack centres it again
         if mem.nudge is not None:  # moving sideways past them, it keeps deadlock_margin_m to them and creeps
@@ -543,6 +552,7 @@ class OnboardPlanner:
             self._memory[ego_id] = mem = trial  # they no longer hold it: the cycle is broken
         mem.breaking = frozenset()
         a, lc, blockers = self._decide(state, scene, now, mem)
+        self._stops_for[ego_id] = (frozenset(blockers), now)
         if v >= _STANDSTILL_MPS or not blockers:
             self._waits.pop(ego_id, None)
             return self._command(a, lc, mem)
@@ -626,7 +636,7 @@ class OnboardPlanner:
         else:
             mem.lc_target = None
         a = min(a, self._pedestrians(ego, s_f, v, length, v0, scene, now, stops))
-        a_conf, creep = self._conflicts(ego, s_f, v, length, v0, scene, now, mem, stops, relax, blockers)
+        a_conf, creep = self._conflicts(ego, s_f, v, length, v0, scene, now, mem, stops, relax, blockers, st.vid)
         a = min(a, a_conf)
         for d in stops:
             a = min(a, self._stop_accel(v, v0, d))
@@ -996,7 +1006,7 @@ class OnboardPlanner:
 
     def _conflicts(self, ego: _EgoPath, s_f: float, v: float, length: float, v0: float, scene: _Scene,
                    now: float, mem: _Memory, stops: list[float], relax: frozenset[str],
-                   blockers: set[str]) -> tuple[float, bool]:
+                   blockers: set[str], ego_id: str = "") -> tuple[float, bool]:
         """Gap acceptance at the path's conflict areas: adds the stop it needs to ``stops`` and the ids
         of the foes it waits for to ``blockers`` (none for ``relax``: the standing members of a wait
         cycle it breaks); returns (an emergency braking bound, whether it should creep in instead: it
@@ -1009,10 +1019,9 @@ class OnboardPlanner:
         waited = now - mem.wait_since if mem.wait_since is not None else 0.0
         impatient = waited >= p.patience_s
         ego_times: dict[int, tuple[float, float]] = {}
-        blocked_at, blocked_entry = math.inf, -math.inf  # the first area it must not enter now [m, path]
-        blocked_areas: list[int] = []
-        blocked_by_committed = False
-        blocking: list[int] = []  # rows of the foes it waits for
+        # area -> [s_in along the path, its stop line, a committed foe, rows of the foes] of the areas it
+        # must not enter now
+        blocked: dict[int, list] = {}
         speeds, lengths = scene.speed, scene.length
         for lane, items in scene.occupancy.items():
             if lane in ego.lanes:
@@ -1028,8 +1037,6 @@ class OnboardPlanner:
                 for fp, shared in foe_paths:
                     s_foe = fp.front_s(pos)
                     for sh in shared:
-                        if sh.ego_in >= blocked_at:
-                            continue
                         d_e_in = sh.ego_in - s_f
                         d_e_out = sh.ego_out - s_f + length
                         d_f_in = sh.foe_in - s_foe
@@ -1047,6 +1054,12 @@ class OnboardPlanner:
                         yields = sh.ego_yields and self._signal(sh.ego_movement, now) != "G"
                         if not yields and not committed:
                             continue  # it has the right of way and the foe can still give it
+                        if not yields and sh.foe_yields and not inside and self._stops_for_ego(r, ego_id, scene, now) \
+                                and v_f * v_f <= 2.0 * p.foe_commit_decel_mps2 * (d_f_in - p.stop_margin_m):
+                            # a CAV of this planner whose movement yields to the ego's, that stops for the
+                            # ego and still can: the ego goes (else each of two such CAVs in the junction
+                            # stops for the other, both go once both stand, and they meet)
+                            continue
                         times = ego_times.get(sh.area)
                         if times is None:
                             t_in = travel_time(d_e_in, v, self.a_max, v0) if d_e_in > 0.0 else 0.0
@@ -1065,25 +1078,32 @@ class OnboardPlanner:
                             lag = max(lag, t_in + (follow_up if impatient else gap))
                         if t_f_in >= lag:
                             continue  # the ego is through before the foe comes
-                        blocked_at, blocked_entry = sh.ego_in, sh.ego_entry
-                        blocked_areas.append(sh.area)
-                        blocked_by_committed = committed
-                        blocking.append(r)
-        if blocked_at == math.inf:
-            mem.wait_since = None
-            return math.inf, False
-        # Stop at the stop line if it is still ahead, else just before the area.
-        stop_s = blocked_entry if blocked_entry > s_f else blocked_at
-        d_stop = stop_s - s_f - p.stop_margin_m
-        if blocked_at - s_f <= 0.0:
-            mem.wait_since = None
-            return math.inf, False  # inside: go on
-        if stopping_distance(v, self.b_plan) > d_stop + p.stop_margin_m:
-            mem.wait_since = None
+                        b = blocked.setdefault(sh.area, [sh.ego_in, sh.ego_entry, False, []])
+                        b[2] = b[2] or committed
+                        b[3].append(r)
+        # It stops before the first of them (at the stop line if that is still ahead, else just before
+        # the area). One it is in, or can no longer stop before, it goes on through, and then the
+        # areas further along count only for foes that cannot give way (committed): a crossing it
+        # clears must not hide the merge beyond it where a car in the junction comes.
+        order = sorted(blocked.items(), key=lambda kv: kv[1][0])
+        passing = False  # going on through a blocked area
+        for k, (_, (blocked_at, blocked_entry, committed, _)) in enumerate(order):
+            if passing and not committed:
+                continue
+            stop_s = blocked_entry if blocked_entry > s_f else blocked_at
+            d_stop = stop_s - s_f - p.stop_margin_m
+            if blocked_at - s_f > 0.0 and stopping_distance(v, self.b_plan) <= d_stop + p.stop_margin_m:
+                break
             d_area = blocked_at - s_f - p.stop_margin_m
-            if blocked_by_committed and stopping_distance(v, self.b_emergency) <= d_area:
+            if blocked_at - s_f > 0.0 and committed and stopping_distance(v, self.b_emergency) <= d_area:
+                mem.wait_since = None
                 return -v * v / (2.0 * max(d_area, 0.1)), False  # a foe already coming in: emergency stop
-            return math.inf, False  # past the point of no return: go on
+            passing = True  # inside it, or past the point of no return: it goes on through
+        else:
+            mem.wait_since = None
+            return math.inf, False  # none it can stop for (or none at all): go on
+        blocked_areas = [area for area, b in order[k:] if b[2] or not passing]
+        blocking = [r for area, b in order[k:] if b[2] or not passing for r in b[3]]  # the foes it waits for
         if v < _STANDSTILL_MPS:
             if mem.wait_since is None:
                 mem.wait_since = now
@@ -1094,6 +1114,12 @@ class OnboardPlanner:
         stops.append(d_stop)
         blockers.update(scene.ids[r] for r in blocking)
         return math.inf, False
+
+    def _stops_for_ego(self, r: int, ego_id: str, scene: _Scene, now: float) -> bool:
+        """Whether the vehicle in row ``r`` is a CAV of this planner whose latest decision (fresh) stops
+        for the ego."""
+        rec = self._stops_for.get(scene.ids[r])
+        return rec is not None and ego_id in rec[0] and now - rec[1] <= _WAIT_FRESH_S
 
     def _occupied(self, areas: list[int], scene: _Scene) -> bool:
         """Whether a perceived vehicle's footprint centre is within 1 m of one of ``areas``."""
