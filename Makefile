@@ -37,9 +37,9 @@ eval: $(STAMP)
 	$(BIN)/v2i2v report $(EVAL_OUT)
 
 # the generated test layouts (tests/layouts), every controller, LAYOUT_PASSAGES each (issue 10's target is 500:
-# `make layouts LAYOUT_PASSAGES=500 LAYOUTS_OUT=runs/layouts500`, about 2 h on one core; at 2cd33a5 three of the
-# crossroads runs under autoware/coop-perception gridlock there and two have a CAV-CAV collision), seed 0, one
-# run at a time; rerunning reuses finished runs
+# `make layouts LAYOUT_PASSAGES=500 LAYOUTS_OUT=runs/layouts500`, 16-22 min a crossroads run on one core; at
+# 704ce55 three crossroads runs under autoware/coop-perception gridlocked there and two had a CAV-CAV collision,
+# at dce7ef1 none of those five does), seed 0, one run at a time; rerunning reuses finished runs
 LAYOUT_PASSAGES ?= 100
 LAYOUTS_OUT ?= runs/layouts
 layouts: $(STAMP)
