@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import math
 import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -21,6 +23,9 @@ from v2i2v.controllers.kinematics import idm_accel
 from v2i2v.sim.simulation import sumo_binary
 from v2i2v.sites.site import RSUConfig, Route, Site, SiteConfig, load_site
 from v2i2v.world import Kind, RoadUsers
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "layouts"))
+from generate_layouts import write_layout  # noqa: E402
 
 DT = 0.05
 CROSSWALK_NORTH = (1.38, 4.75)  # campus: the north crosswalk's centreline over the southbound lane n_in_1
@@ -517,18 +522,12 @@ def test_moves_sideways_past_a_driver_half_way_into_its_lane():
 
 def _generated(name: str, tmp_path_factory) -> Site:
     """Generated layout ``name`` (tests/layouts/generate_layouts.py), written into a tmp folder."""
-    import importlib.util
-    import sys
-    from pathlib import Path
+    return write_layout(name, tmp_path_factory.mktemp(name))
 
-    gen = sys.modules.get("generate_layouts")
-    if gen is None:
-        path = Path(__file__).resolve().parents[1] / "layouts" / "generate_layouts.py"
-        spec = importlib.util.spec_from_file_location("generate_layouts", path)
-        gen = importlib.util.module_from_spec(spec)
-        sys.modules[spec.name] = gen  # its dataclasses look their module up there
-        spec.loader.exec_module(gen)
-    return gen.write_layout(name, tmp_path_factory.mktemp(name))
+
+def _accel_with(site: Site, ego: dict, route: str, others: list[dict]) -> float:
+    """The ego's commanded acceleration among ``others`` (seen by it), from a fresh planner."""
+    return planner_for(site).plan("ego", users([ego, *others]), users(others), site.route(route)).accel_mps2
 
 
 @pytest.fixture(scope="module")
@@ -560,11 +559,7 @@ def test_an_area_it_is_in_does_not_hide_the_merge_ahead(cross45):
     coming = on_path(site, planner, "coming", "w_e", "w_in_1", site.net.getLane("w_in_1").getLength() - 20.0,
                      10.0, cav=False)
 
-    def accel(others: list[dict]) -> float:
-        fresh = planner_for(site)
-        return fresh.plan("ego", users([ego, *others]), users(others), site.route("n_s")).accel_mps2
-
-    free, alone, both = accel([]), accel([turner]), accel([turner, coming])
+    free, alone, both = (_accel_with(site, ego, "n_s", others) for others in ([], [turner], [turner, coming]))
     assert alone < -1.0 < free  # it stops for the turner before the merge
     assert both <= alone + 1e-9  # and the car coming for an area it is in does not release it
 
@@ -600,10 +595,8 @@ def test_an_area_past_its_point_of_no_return_does_not_hide_the_merge_ahead(cross
     coming = on_path(site, planner, "coming", "w_e", "w_in_1", site.net.getLane("w_in_1").getLength() - 30.0,
                      8.0, cav=False)
 
-    def accel(others: list[dict]) -> float:
-        return planner_for(site).plan("ego", users([ego, *others]), users(others), site.route("s_n")).accel_mps2
-
-    free, alone, coming_only, both = accel([]), accel([turner]), accel([coming]), accel([turner, coming])
+    free, alone, coming_only, both = (_accel_with(site, ego, "s_n", others)
+                                      for others in ([], [turner], [coming], [turner, coming]))
     assert alone < -1.0 < free  # it stops for the turner before the merge
     assert coming_only == pytest.approx(free)  # past the point of no return for the car that can stop: on
     assert both <= alone + 1e-9  # and that car does not release it from the turner

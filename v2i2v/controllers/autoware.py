@@ -324,7 +324,7 @@ class _Ego:
     lane_pos: float  # its front's SUMO lane position [m]
     # the middle of its front bumper [m] (on its path, where the centre may lie behind the path's start)
     front_xy: tuple[float, float]
-    vid: str = ""  # its id
+    vid: str  # its id
 
 
 class OnboardPlanner:
@@ -1006,7 +1006,7 @@ class OnboardPlanner:
 
     def _conflicts(self, ego: _EgoPath, s_f: float, v: float, length: float, v0: float, scene: _Scene,
                    now: float, mem: _Memory, stops: list[float], relax: frozenset[str],
-                   blockers: set[str], ego_id: str = "") -> tuple[float, bool]:
+                   blockers: set[str], ego_id: str) -> tuple[float, bool]:
         """Gap acceptance at the path's conflict areas: adds the stop it needs to ``stops`` and the ids
         of the foes it waits for to ``blockers`` (none for ``relax``: the standing members of a wait
         cycle it breaks); returns (an emergency braking bound, whether it should creep in instead: it
