@@ -626,3 +626,77 @@ def test_inside_one_conflict_area_it_still_waits_before_the_next(cross60):
     inside = trace["through"] - 4.5 < out  # while its rear is in the area they share
     assert (trace["turner"][inside] < opposite).all()  # the turner stays out of it
     assert trace["turner"][-1] > 25.0 and closest > 0.3  # then goes through behind it
+
+
+def test_having_waited_it_does_not_stop_on_the_crosswalk_just_past_its_line(cross60):
+    """cross60, coop-perception, seed 0, t = 177.1 s: the minor road's right-turner (s_e, cav.53) had stood
+    14 s at its stop line (for cav.75, coming into the junction across its path), so its critical gap
+    (7.1 s) had dropped to the follow-up (3.5 s). That CAV gone, it went on the follow-up ahead of the
+    westbound stream (bike.72, cav.76, hdv.73); the very next decision, 1 cm past its line, its wait was
+    forgotten, the same stream failed the critical gap again, and it stopped before the westbound
+    lane's area: 5.8 m past its line, its rear 2.8 m onto the crosswalk there (0-4.1 m past the line),
+    where it stood from 183 s on and a walker (ped.26) walked into it at 197.7 s. Having gone on the
+    follow-up, it keeps to it through the junction: here (the stream's first car 8 s off) it crosses
+    ahead of the stream."""
+    site = cross60
+    planner = planner_for(site)
+    line = site.net.getLane("s_in_1").getLength()  # the stop line, along s_e's path from s_in_1's start
+    crosswalk_out = line + 4.1
+    waiting = vehicle(site, "waiting", ":C_8_0", 11.0, 0.0)  # in the junction, in the right-turner's way
+    s, v, t = line - 0.01, 0.0, 0.0  # its front at its stop line, as SUMO had it
+    accel = 0.0
+    for k in range(round(11.0 / DT)):  # it stands at its line for the car in its way
+        t = k * DT
+        ego = on_path(site, planner, "ego", "s_e", "s_in_1", s, v)
+        if k % 2 == 0:
+            accel = planner.plan("ego", users([ego, waiting], t), users([waiting], t), site.route("s_e")).accel_mps2
+        v_new = max(0.0, v + accel * DT)
+        s += (v + v_new) / 2.0 * DT
+        v = v_new
+    assert line - 0.02 < s < line and v < 0.01
+    # gone; the westbound stream's first car 8 s from the area it shares with the turn (its 7.1 s critical
+    # gap is not met, the follow-up is)
+    foe_pos = 195.83 - 8.0 * 13.89
+    trace, speeds = [], []
+    for k in range(round(7.0 / DT)):
+        t += DT
+        ego = on_path(site, planner, "ego", "s_e", "s_in_1", s, v)
+        foe = vehicle(site, "foe", "e_in_1", foe_pos, 13.89)
+        if k % 2 == 0:
+            accel = planner.plan("ego", users([ego, foe], t), users([foe], t), site.route("s_e")).accel_mps2
+        v_new = max(0.0, v + accel * DT)
+        s += (v + v_new) / 2.0 * DT
+        v = v_new
+        foe_pos += 13.89 * DT
+        trace.append(s)
+        speeds.append(v)
+    trace, speeds = np.array(trace), np.array(speeds)
+    on_crosswalk = (trace > line + 1.0) & (trace - 4.5 < crosswalk_out)  # a metre on from its start
+    assert on_crosswalk.any() and speeds[on_crosswalk].min() > 1.0  # not standing (or crawling) on it
+    assert trace[-1] - 4.5 > line + 14.5  # through the westbound lane's area before the stream comes
+
+
+def test_long_stood_it_creeps_in_but_not_ahead_of_a_foe_in_the_junction(cross60):
+    """cross60, coop-perception, seed 0, re-run with the follow-up fix above, t = 157.5 s: the minor
+    road's right-turner (n_w, cav.50) had stood 20 s at its stop line, so it crept in (``deadlock_s``:
+    nobody was in the areas), though a main-road car turning right (e_n, hdv.70) was already in the
+    junction, coming for the area they share; it hit the CAV at 162.8 s (the planner before the fix took
+    the same decision there). Long stood, it creeps in past a gap it does not accept, but not ahead of
+    a foe that cannot give way any more."""
+    site = cross60
+    line = site.net.getLane("n_in_1").getLength()
+    coming = vehicle(site, "coming", "e_in_1", site.net.getLane("e_in_1").getLength() - 50.0, 10.0)  # frozen
+    turner = vehicle(site, "turner", ":C_2_0", 1.2, 3.4)  # a main-road right-turner in the junction
+    accels = {}
+    for case, late in (("far", []), ("turner", [turner])):
+        planner = planner_for(site)
+        ego = on_path(site, planner, "ego", "n_w", "n_in_1", line - 0.01, 0.0)
+        for k in range(round(20.5 / DT / 2)):  # it stands 20.5 s for the car that keeps coming
+            t = 2 * k * DT
+            others = [coming] + (late if k == round(20.5 / DT / 2) - 1 else [])
+            accels[case] = planner.plan("ego", users([ego, *others], t), users(others, t),
+                                        site.route("n_w")).accel_mps2
+            if k < round(20.0 / DT / 2) - 1:
+                assert accels[case] <= 1e-6
+    assert accels["far"] > 0.3  # it creeps in: nobody in the areas, the car far off can still stop
+    assert accels["turner"] <= 0.0  # not ahead of the turner in the junction

@@ -213,11 +213,14 @@ class _Memory:
     # front reaches when it has passed them [m], the cycle's members) of a move sideways past a wait
     # cycle's footprints (SUMO moves a car sideways only while it rolls: it creeps meanwhile)
     nudge: tuple[float, str, float, frozenset[str]] | None = None
+    # it went into the junction on the follow-up headway (it had waited ``patience_s``), and keeps to
+    # it until it is past the path's conflict areas
+    follow_up: bool = False
 
     def copy(self) -> "_Memory":
         """A copy to try a decision on."""
         return _Memory(dict(self.stop_signs), self.wait_since, self.lc_target, self.lc_wait_since, self.breaking,
-                       self.nudge)
+                       self.nudge, self.follow_up)
 
 
 _WAIT_FRESH_S = 0.5  # a recorded wait older than this is out of date (its CAV left or moved) [s]
@@ -1015,9 +1018,10 @@ class OnboardPlanner:
         path = ego.path
         if not len(path.areas) or path.last_out - s_f + length <= 0.0 or path.first_in - s_f > p.lookahead_m:
             mem.wait_since = None
+            mem.follow_up = False
             return math.inf, False
         waited = now - mem.wait_since if mem.wait_since is not None else 0.0
-        impatient = waited >= p.patience_s
+        impatient = waited >= p.patience_s or mem.follow_up
         ego_times: dict[int, tuple[float, float]] = {}
         # area -> [s_in along the path, its stop line, a committed foe, rows of the foes] of the areas it
         # must not enter now
@@ -1101,6 +1105,11 @@ class OnboardPlanner:
             passing = True  # inside it, or past the point of no return: it goes on through
         else:
             mem.wait_since = None
+            # Gone on the follow-up headway (having waited), it keeps to it through the junction: else
+            # the next decision, a metre on, judges the same gaps at the critical gap again and stops
+            # it just past its stop line, its body on the crosswalk there (cross60: it stood there, and
+            # a walker walked into it).
+            mem.follow_up = impatient
             return math.inf, False  # none it can stop for (or none at all): go on
         blocked_areas = [area for area, b in order[k:] if b[2] or not passing]
         blocking = [r for area, b in order[k:] if b[2] or not passing for r in b[3]]  # the foes it waits for
@@ -1109,7 +1118,11 @@ class OnboardPlanner:
                 mem.wait_since = now
         elif v > 2.0 * p.creep_speed_mps:
             mem.wait_since = None
-        if waited >= p.deadlock_s and not self._occupied(blocked_areas, scene):
+        # Long stood with nobody in the areas, it creeps in; not while a foe that cannot give way (one in
+        # the junction, or too close and fast to stop) comes for one of them (cross60: a CAV crept into
+        # the path of a main-road car turning through the junction, and it hit it).
+        if (waited >= p.deadlock_s and not any(b[2] for _, b in order[k:])
+                and not self._occupied(blocked_areas, scene)):
             return math.inf, True
         stops.append(d_stop)
         blockers.update(scene.ids[r] for r in blocking)
