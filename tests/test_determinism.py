@@ -437,3 +437,164 @@ def test_pet_tracker_reuse_survives_an_empty_network_and_a_changed_footprint():
         asking._last_fp = None
         assert reusing.update(users, fp, users.index(), t) == asking.update(users, fp, users.index(), t)
         assert np.array_equal(reusing._last_inside, asking._last_inside)
+
+
+# -- the metrics' sampled TTC, the footprints, the junction unlock (third round) ----------------------
+
+def _first_overlap_reference(proj, ia, ib, ds_of):  # projection._first_overlap before the speed-up
+    from v2i2v.metrics.geometry import pair_overlap
+
+    mask = np.zeros(len(proj.s_front0), dtype=bool)
+    mask[ia] = True
+    mask[ib] = True
+    users = mask.nonzero()[0]
+    a, b = users.searchsorted(ia), users.searchsorted(ib)
+    centre, heading = proj.place_at(users, ds_of(users))
+    n_t = heading.shape[1]
+    radius = np.hypot(proj.length[users], proj.width[users]) / 2.0
+    d = centre[a] - centre[b]
+    reach = (radius[a] + radius[b])[:, None]
+    near = d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1] <= reach * reach
+    pk, tk = near.nonzero()
+    first = np.full(len(ia), n_t)
+    if len(pk):
+        ua, ub = users[a[pk]], users[b[pk]]
+        fa = footprints(centre[a[pk], tk], heading[a[pk], tk], proj.length[ua], proj.width[ua])
+        fb = footprints(centre[b[pk], tk], heading[b[pk], tk], proj.length[ub], proj.width[ub])
+        hit = pair_overlap(fa, fb)
+        np.minimum.at(first, pk[hit], tk[hit])
+    return first, n_t
+
+
+def _sampled_ttc_reference(proj, ia, ib, horizon_s, sample_s, iterations, refine_below):
+    """projection._sampled_ttc before the speed-up: each side's footprints in a call of its own."""
+    from v2i2v.metrics.geometry import pair_overlap
+
+    times = np.arange(0.0, horizon_s + 1e-9, sample_s)
+    first, n_t = _first_overlap_reference(proj, ia, ib, lambda users: proj.speed[users, None] * times)
+    out = np.full(len(ia), np.inf)
+    found = first < n_t
+    out[found & (first == 0)] = 0.0
+    q = (found & (first > 0)).nonzero()[0]
+    if len(q) and refine_below is not None:
+        out[q] = times[first[q]]
+        q = q[times[first[q] - 1] < refine_below[q]]
+    if len(q):
+        n = 2 ** iterations
+        lo = times[first[q] - 1]
+        sub = lo[:, None] + (np.arange(1, n + 1) / n)[None, :] * sample_s
+        rows_a, rows_b = ia[q].repeat(n), ib[q].repeat(n)
+        hit = pair_overlap(proj.footprints(rows_a, sub.ravel()), proj.footprints(rows_b, sub.ravel())).reshape(-1, n)
+        k = np.where(hit.any(axis=1), hit.argmax(axis=1), n - 1)
+        out[q] = sub[np.arange(len(q)), k]
+    return np.where(out <= horizon_s, out, np.inf)
+
+
+def _assert_sampled_ttc_as_reference(proj, ia, ib, refine_below) -> int:
+    """The fast sampled TTC, its first overlaps and braking_contact equal the references bit for bit;
+    returns the number of finite TTCs."""
+    from v2i2v.metrics import projection as P
+
+    got = P._sampled_ttc(proj, ia, ib, 10.0, 0.1, 8, refine_below)
+    want = _sampled_ttc_reference(proj, ia, ib, 10.0, 0.1, 8, refine_below)
+    assert got.dtype == want.dtype and np.array_equal(got.view(np.int64), want.view(np.int64))
+    times = np.arange(0.0, 10.0 + 1e-9, 0.1)
+    ds_of = lambda users: proj.speed[users, None] * times  # noqa: E731
+    for x, y in zip(P._first_overlap(proj, ia, ib, ds_of), _first_overlap_reference(proj, ia, ib, ds_of)):
+        assert np.array_equal(x, y)
+
+    def braking(users):  # braking_contact's distances
+        v, a = proj.speed[users, None], np.minimum(proj.accel[users, None], 0.0)
+        t = np.minimum(times[None, :], np.where(a < 0, v / np.where(a < 0, -a, 1.0), np.inf))
+        return v * t + 0.5 * a * t * t
+
+    first, n_t = _first_overlap_reference(proj, ia, ib, braking)
+    assert np.array_equal(P.braking_contact(proj, ia, ib, 10.0, 0.1), first < n_t)
+    return int(np.isfinite(got).sum())
+
+
+def test_stacked_pair_overlap_equals_pair_overlap():
+    rng = np.random.default_rng(12)
+    for k in (0, 1, 5, 80):
+        box = lambda: (rng.normal(size=(k, 2)) * 4, rng.uniform(-4, 4, k), rng.uniform(0.3, 12, k),  # noqa: E731
+                       rng.uniform(0.3, 3, k))
+        fa, fb = footprints(*box()), footprints(*box())
+        got, want = geometry.stacked_pair_overlap(np.concatenate([fa, fb])), geometry.pair_overlap(fa, fb)
+        assert got.dtype == want.dtype and np.array_equal(got, want)
+
+
+def test_sampled_ttc_with_both_sides_in_one_call_equals_the_two_call_formulation_on_random_scenes():
+    rng = np.random.default_rng(13)
+    finite = 0
+    for trial in range(60):
+        n = int(rng.integers(2, 12))
+        paths = []
+        for _ in range(n):
+            arc = np.stack([np.cos(np.linspace(0, rng.uniform(0.2, 2.0), 10)),
+                            np.sin(np.linspace(0, rng.uniform(0.2, 2.0), 10))], axis=1) * rng.uniform(10, 40)
+            paths.append(polyline_path(arc + rng.normal(size=2) * 8) if rng.random() < 0.8
+                         else straight_path(rng.normal(size=2) * 8, float(rng.uniform(-3, 3))))
+        proj = project(paths, rng.uniform(0, 20, n), rng.uniform(0, 12, n), rng.uniform(1, 8, n),
+                       rng.uniform(0.5, 2.5, n), rng.normal(size=(n, 2)) * 10, rng.uniform(-3, 3, n), 10.0,
+                       accel=rng.normal(size=n))
+        ia, ib = np.triu_indices(n, 1)
+        below = rng.choice([0.5, 1.5, np.inf], size=len(ia))
+        finite += _assert_sampled_ttc_as_reference(proj, ia, ib, below if trial % 2 else None)
+    assert finite > 20, "the scenes should hold meeting pairs"
+
+
+def test_sampled_ttc_equals_the_two_call_formulation_on_a_real_run():
+    cosim = CoSimulation(RunConfig(site="tokushima", controller="rule", passages=10**6, seed=0))
+    cosim.start()
+    try:
+        finite = 0
+        for step in range(400):
+            cosim.step()
+            users = cosim.users
+            if step % 4 or len(users) < 2:
+                continue
+            proj, _ = cosim.tracker._projection(users, np.arange(len(users)))
+            ia, ib = np.triu_indices(len(users), 1)
+            d = users.xy[ia] - users.xy[ib]
+            near = np.hypot(d[:, 0], d[:, 1]) <= 50.0
+            ia, ib = ia[near], ib[near]
+            finite += _assert_sampled_ttc_as_reference(proj, ia, ib, np.full(len(ia), 1.5))
+        assert finite > 50, "the run should hold meeting pairs"
+    finally:
+        cosim.close()
+
+
+@pytest.mark.parametrize("n", [1, 9])
+def test_footprints_with_scalar_sizes_equal_the_stacked_formula(n):
+    rng = np.random.default_rng(14)
+    xy, h = rng.normal(size=(n, 2)) * 100, rng.uniform(-7, 7, n)
+    assert np.array_equal(footprints(xy, h, 4.5, 1.8), _footprints_stacked(xy, h, np.full(n, 4.5), np.full(n, 1.8)))
+    assert np.array_equal(front_to_centre(xy[0], float(h[0]), 4.5),
+                          xy[0] - np.array([np.cos(h[0]), np.sin(h[0])]) * 2.25)
+
+
+def test_junction_unlock_driven_mask_equals_np_isin():
+    from v2i2v.sim.unlock import _SUMO_DRIVEN, _sumo_driven
+
+    kind = np.random.default_rng(15).integers(-1, 6, 500)
+    assert np.array_equal(_sumo_driven(kind), np.isin(kind, _SUMO_DRIVEN))
+
+
+def _projections_tiled(x, y, k):  # geometry._projections before the speed-up: the axes tiled to (4, 2k)
+    bx, by = geometry._box_axes(x, y)
+    ax, ay = np.concatenate([bx[:, :k], bx[:, k:]]), np.concatenate([by[:, :k], by[:, k:]])
+    ax2, ay2 = np.concatenate([ax, ax], axis=1), np.concatenate([ay, ay], axis=1)
+    on = x[None] * ax2[:, None] + y[None] * ay2[:, None]
+    return ax, ay, np.minimum.reduce(on, axis=1), np.maximum.reduce(on, axis=1)
+
+
+@pytest.mark.parametrize("k", [0, 1, 3, 64])
+def test_pair_projections_on_broadcast_axes_equal_the_tiled_formulation(k):
+    rng = np.random.default_rng(16 + k)
+    fa = footprints(rng.normal(size=(k, 2)) * 5, rng.uniform(-4, 4, k), rng.uniform(0, 12, k), rng.uniform(0, 3, k))
+    fb = footprints(rng.normal(size=(k, 2)) * 5, rng.uniform(-4, 4, k), rng.uniform(0, 12, k), rng.uniform(0, 3, k))
+    if k:
+        fb[0] = fa[0]  # identical boxes
+    x, y = geometry._components(fa, fb)
+    for got, want in zip(geometry._projections(x, y, k), _projections_tiled(x, y, k)):
+        assert got.shape == want.shape and np.array_equal(got.view(np.int64), want.view(np.int64))

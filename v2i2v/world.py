@@ -29,6 +29,9 @@ class Kind(IntEnum):
     BICYCLE = 3
 
 
+_PEDESTRIAN, _BICYCLE = int(Kind.PEDESTRIAN), int(Kind.BICYCLE)  # plain ints: an enum member costs more to compare
+
+
 def sumo_angle_to_heading(angle_deg: np.ndarray | float) -> np.ndarray:
     """SUMO compass angle [deg, 0 = north, clockwise] -> heading [rad, 0 = east, CCW]."""
     return np.radians(90.0 - np.asarray(angle_deg, dtype=float))
@@ -47,7 +50,8 @@ def front_to_centre(front_xy: np.ndarray, heading: np.ndarray, length: np.ndarra
     """Footprint centre from SUMO's front-bumper position."""
     half = np.asarray(length) / 2.0
     front_xy = np.asarray(front_xy, dtype=float)
-    out = np.empty(np.broadcast_shapes(front_xy.shape, np.shape(heading) + (2,)))
+    shape = np.shape(heading) + (2,)
+    out = np.empty(shape if front_xy.shape == shape else np.broadcast_shapes(front_xy.shape, shape))
     out[..., 0] = front_xy[..., 0] - np.cos(heading) * half  # component by component: fewer numpy calls
     out[..., 1] = front_xy[..., 1] - np.sin(heading) * half
     return out
@@ -84,7 +88,7 @@ class RoadUsers:
     @property
     def is_vru(self) -> np.ndarray:
         """(n,) bool, pedestrian or cyclist."""
-        return (self.kind == Kind.PEDESTRIAN) | (self.kind == Kind.BICYCLE)
+        return (self.kind == _PEDESTRIAN) | (self.kind == _BICYCLE)
 
     def index(self) -> dict[str, int]:
         """Row of each id."""
@@ -150,7 +154,8 @@ def footprints(xy: np.ndarray, heading: np.ndarray, length: np.ndarray, width: n
     xy = np.asarray(xy, dtype=float)
     x, y = xy[..., 0], xy[..., 1]
     rear_x, rear_y, front_x, front_y = x - fx, y - fy, x + fx, y + fy
-    out = np.empty(np.broadcast_shapes(x.shape, fx.shape, lx.shape) + (4, 2))
+    shape = x.shape if x.shape == fx.shape == lx.shape else np.broadcast_shapes(x.shape, fx.shape, lx.shape)
+    out = np.empty(shape + (4, 2))  # (np.broadcast_shapes costs more than the rest where the shapes agree)
     # each corner written in place (out=): the same sums, without a temporary and its copy
     sub, add = np.subtract, np.add
     sub(rear_x, lx, out=out[:, 0, 0]), sub(rear_y, ly, out=out[:, 0, 1])

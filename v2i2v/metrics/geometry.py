@@ -65,8 +65,10 @@ def _projections(x: np.ndarray, y: np.ndarray, k: int) -> tuple[np.ndarray, ...]
     """
     bx, by = _box_axes(x, y)  # (2, 2k)
     ax, ay = np.concatenate([bx[:, :k], bx[:, k:]]), np.concatenate([by[:, :k], by[:, k:]])  # (4, k)
-    ax2, ay2 = np.concatenate([ax, ax], axis=1), np.concatenate([ay, ay], axis=1)  # (4, 2k)
-    on = x[None] * ax2[:, None] + y[None] * ay2[:, None]  # (4 axes, 4 corners, 2k)
+    # the corners as (4, 2, k), a's and b's, against the pair's axes broadcast over both: the same
+    # products and sums as on axes tiled to (4, 2k), without the tiling
+    x2, y2 = x.reshape(4, 2, k), y.reshape(4, 2, k)
+    on = (x2[None] * ax[:, None, None] + y2[None] * ay[:, None, None]).reshape(4, 4, 2 * k)  # (axes, corners, 2k)
     return ax, ay, np.minimum.reduce(on, axis=1), np.maximum.reduce(on, axis=1)
 
 
@@ -86,6 +88,13 @@ def pair_overlap(fp_a: np.ndarray, fp_b: np.ndarray) -> np.ndarray:
     """(k,) bool, footprint fp_a[i] overlaps or touches fp_b[i] (k pairs, (k, 4, 2) each)."""
     x, y = _components(fp_a, fp_b)
     return _overlap(x, y, x.shape[1] // 2)
+
+
+def stacked_pair_overlap(fp: np.ndarray) -> np.ndarray:
+    """:func:`pair_overlap` of ``fp[:k]`` against ``fp[k:]``, (2k, 4, 2) footprints stacked a's over b's: a
+    caller that builds both sides in one :func:`~v2i2v.world.footprints` call passes them as they are."""
+    xy = np.ascontiguousarray(_as_fp(fp).transpose(2, 1, 0))  # (2, 4, 2k), as _components has it
+    return _overlap(xy[0], xy[1], xy.shape[2] // 2)
 
 
 def _overlap(x: np.ndarray, y: np.ndarray, k: int) -> np.ndarray:

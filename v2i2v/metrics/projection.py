@@ -34,7 +34,7 @@ from typing import Sequence
 
 import numpy as np
 
-from v2i2v.metrics.geometry import pair_overlap, pair_ttc_and_gap
+from v2i2v.metrics.geometry import pair_ttc_and_gap, stacked_pair_overlap
 from v2i2v.metrics.paths import Path
 from v2i2v.world import footprints, unit_vectors
 
@@ -46,6 +46,9 @@ _SAME_DIRECTION_RAD = math.radians(30.0)  # boxes closer than this in heading at
 # arc-length shift between consecutive rows of the concatenated paths [m]: more than a path's span
 # (its far extensions are 1e4 m each way), small enough to keep float64 positions to ~1e-8 m
 _ROW_OFFSET_M = 1.0e6
+# project()'s four points of each path: the front, 0.1 m ahead of and behind it, and the rear [m, in lengths]
+_AROUND_FRONT = np.array([0.0, 0.1, -0.1, 0.0])
+_AT_REAR = np.array([0, 0, 0, 1.0])
 
 
 @dataclass(frozen=True)
@@ -154,7 +157,7 @@ def project(paths: Sequence[Path], s_front0: np.ndarray, speed: np.ndarray, leng
                           lanes=cat.lanes, centre0=np.zeros((u, 2)), heading0=np.zeros(u))
     shift = np.arange(u) * _ROW_OFFSET_M
     # the path's points at the front now, 0.1 m either side of it, and at the rear: (u, 4)
-    q = s_front0[:, None] + np.array([0.0, 0.1, -0.1, 0.0]) - np.array([0, 0, 0, 1.0]) * length[:, None]
+    q = s_front0[:, None] + _AROUND_FRONT - _AT_REAR * length[:, None]
     q = q + shift[:, None]  # as Projection._xy shifts them
     px, py = np.interp(q, s_cat, x_cat), np.interp(q, s_cat, y_cat)
     # sideways offset of the actual front from the path's point there
@@ -237,10 +240,10 @@ def _first_overlap(proj: Projection, ia: np.ndarray, ib: np.ndarray, ds_of) -> t
     first = np.empty(len(ia), dtype=int)
     first.fill(n_t)
     if len(pk):
-        ua, ub = users[a[pk]], users[b[pk]]
-        fa = footprints(centre[a[pk], tk], heading[a[pk], tk], proj.length[ua], proj.width[ua])
-        fb = footprints(centre[b[pk], tk], heading[b[pk], tk], proj.length[ub], proj.width[ub])
-        hit = pair_overlap(fa, fb)
+        # both sides' footprints at the near samples in one call: a's rows, then b's
+        at, tt = np.concatenate([a[pk], b[pk]]), np.concatenate([tk, tk])
+        rows = users[at]
+        hit = stacked_pair_overlap(footprints(centre[at, tt], heading[at, tt], proj.length[rows], proj.width[rows]))
         np.minimum.at(first, pk[hit], tk[hit])
     return first, n_t
 
@@ -263,8 +266,9 @@ def _sampled_ttc(proj: Projection, ia: np.ndarray, ib: np.ndarray, horizon_s: fl
         n = 2 ** iterations
         lo = times[first[q] - 1]
         sub = lo[:, None] + (np.arange(1, n + 1) / n)[None, :] * sample_s  # (r, n)
-        rows_a, rows_b = ia[q].repeat(n), ib[q].repeat(n)
-        hit = pair_overlap(proj.footprints(rows_a, sub.ravel()), proj.footprints(rows_b, sub.ravel())).reshape(-1, n)
+        flat = sub.ravel()
+        both = np.concatenate([ia[q].repeat(n), ib[q].repeat(n)])  # a's rows, then b's, at the same times
+        hit = stacked_pair_overlap(proj.footprints(both, np.concatenate([flat, flat]))).reshape(-1, n)
         k = np.where(hit.any(axis=1), hit.argmax(axis=1), n - 1)
         out[q] = sub[np.arange(len(q)), k]
     return np.where(out <= horizon_s, out, np.inf)

@@ -50,6 +50,12 @@ _BEYOND_M = 1.0  # the corridor runs this far past the released driver's own len
 _SUMO_DRIVEN = (int(Kind.CAR), int(Kind.BUS), int(Kind.BICYCLE))
 
 
+def _sumo_driven(kind: np.ndarray) -> np.ndarray:
+    """(n,) bool, ``kind`` is one of :data:`_SUMO_DRIVEN`: ``np.isin``, in a fraction of its time."""
+    car, bus, bicycle = _SUMO_DRIVEN
+    return (kind == car) | (kind == bus) | (kind == bicycle)
+
+
 @dataclass(frozen=True)
 class Release:
     """One released driver of a junction lock."""
@@ -86,7 +92,7 @@ class JunctionUnlock:
         now = float(users.time_s)
         lanes = users.lane if users.lane else ("",) * len(users)
         # every step: the SUMO drivers at a standstill, in one vector test, then their lanes
-        still = (users.speed < _STANDSTILL_MPS) & ~users.is_cav & np.isin(users.kind, _SUMO_DRIVEN)
+        still = (users.speed < _STANDSTILL_MPS) & ~users.is_cav & _sumo_driven(users.kind)
         standing = {}
         for i in np.flatnonzero(still).tolist():
             if self.map.movement_of(lanes[i]) is not None:
