@@ -7,6 +7,7 @@ import math
 import os
 import re
 import sys
+import traceback
 from pathlib import Path
 from typing import Any, Optional
 
@@ -238,9 +239,12 @@ def _run(console, cosim, writer, config, out: Path, show_perception: bool) -> No
         task = progress.add_task(f"{title}: passages", total=passages)
         try:
             result = cosim.run(writer, on_passage=lambda n: progress.update(task, completed=n))
-        except Exception as exc:  # the run failed before it produced anything: leave no run behind
-            writer.abort()
-            fail(str(exc))
+        except Exception as exc:  # no run is left in --out; what it finished stays in the work folder
+            if writer.abort(traceback.format_exc()):
+                fail(f"{exc} (its {len(writer.passages)} finished passages and the traceback are in "
+                     f"{writer.folder}/)")
+            else:
+                fail(str(exc))
             return
     writer.write_summary(result.summary)
     writer.close()

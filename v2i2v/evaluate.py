@@ -194,7 +194,7 @@ def run_job(job: Job, overwrite: bool = False, on_passage: Callable[[int], None]
     try:
         result = cosim.run(writer, on_passage=on_passage)
     except BaseException:
-        writer.abort()
+        writer.abort(traceback.format_exc())  # the passages it finished stay in its work folder
         raise
     summary = dict(result.summary)
     if journal:

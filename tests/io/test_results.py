@@ -40,8 +40,25 @@ def test_an_aborted_run_leaves_nothing(tmp_path):
     out = tmp_path / "run"
     w = RunWriter(out)
     w.write_config({"seed": 0})
-    w.abort()
+    assert not w.abort("Traceback: it failed at once")
     assert not out.exists() and not work_folder(out).exists()
+
+
+def test_a_run_that_fails_after_finished_passages_keeps_them_and_its_error(tmp_path):
+    """A run that raises after some passages (a TraCI error at 205 of 500) loses none of them: they stay
+    in the work folder, journal and Parquet, with the traceback; nothing appears in ``out``, and the next
+    run replaces the folder without ``overwrite``, as a killed run's."""
+    out = tmp_path / "run"
+    w = RunWriter(out, passage_columns=["passage"])
+    w.write_config({"seed": 0})
+    for k in range(3):
+        w.add_passage({"passage": k})
+    assert w.abort("Traceback (most recent call last): ... TraCIException: Vehicle 'bike.1' is not known.")
+    assert not out.exists()
+    assert list(pd.read_parquet(work_folder(out) / "passages.parquet")["passage"]) == [0, 1, 2]
+    assert "TraCIException" in (work_folder(out) / "error.txt").read_text()
+    RunWriter(out).close()  # the rerun takes its place
+    assert (out / "passages.parquet").is_file() and not work_folder(out).exists()
 
 
 @pytest.mark.parametrize("summary", [None, {"passages": 3, "interrupted": True}])

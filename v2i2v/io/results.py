@@ -3,7 +3,7 @@
 A run is written into a work folder beside its output folder
 (``<out>/../.<name>.partial``) and moved into ``out`` when it closes, so a run
 that fails or is killed never leaves a half-written run where the next one
-goes. Passages and events are journaled line by line (``*.jsonl``, flushed as
+goes (a failed run's finished passages stay in the work folder, with its error). Passages and events are journaled line by line (``*.jsonl``, flushed as
 they complete) and the Parquet files are rewritten from the journal every few
 passages and when the run ends, so a run stopped with Ctrl-C or SIGTERM keeps
 every finished passage (and a hard kill leaves the journal in the work folder).
@@ -209,11 +209,20 @@ class RunWriter:
         self.folder = self.out
         self.closed = True
 
-    def abort(self) -> None:
-        """Throw the run away (it failed before producing anything worth keeping)."""
+    def abort(self, error: str | None = None) -> bool:
+        """End a run that failed. With no finished passage it is thrown away; else its work folder is
+        kept, Parquet files written and ``error`` (the traceback) in ``error.txt``, so that nothing
+        finished is lost and the failure can be looked into (the next run replaces it, as a killed
+        run's). True if the work folder was kept."""
         if self.closed:
-            return
+            return False
         self._pj.close()
         self._ej.close()
-        shutil.rmtree(self.folder, ignore_errors=True)
         self.closed = True
+        if not self.passages:
+            shutil.rmtree(self.folder, ignore_errors=True)
+            return False
+        self.flush()
+        if error:
+            (self.folder / "error.txt").write_text(error)
+        return True

@@ -9,7 +9,7 @@ hands those to SUMO's ``junctionModel.ignoreIDs`` vehicle parameter with
 
 from __future__ import annotations
 
-from typing import Mapping, Sequence
+from typing import Collection, Mapping, Sequence
 
 import numpy as np
 
@@ -69,16 +69,19 @@ class IgnoreIdsCache:
         return self.send(sim, touched)
 
 
-def apply_ignore_ids(sim, hidden: Mapping[str, Sequence[str]], cache: IgnoreIdsCache) -> list[str]:
+def apply_ignore_ids(sim, hidden: Mapping[str, Sequence[str]], cache: IgnoreIdsCache,
+                     present: Collection[str]) -> list[str]:
     """Set each viewer's ``junctionModel.ignoreIDs`` to its hidden foes (with its ``cache.extra``),
     only where the set changed.
 
-    ``sim`` is the :class:`~v2i2v.sim.simulation.Simulation` (its ``set_ignored_foes``). Pass every
-    viewer at every refresh: viewers missing from ``hidden`` are taken to have left
-    the simulation and are forgotten without a call. Returns the ids updated.
+    ``sim`` is the :class:`~v2i2v.sim.simulation.Simulation` (its ``set_ignored_foes``), ``present``
+    the ids in the simulation now. Pass every viewer at every refresh: viewers missing from
+    ``hidden`` are taken to have gone out of sight, and keep only their ``extra`` set; a vehicle
+    that has left the simulation gets no call (a released driver can leave between its release's
+    update and this refresh) and is forgotten. Returns the ids updated.
     """
     cache.hidden = {vid: frozenset(ids) for vid, ids in hidden.items()}
-    updated = cache.send(sim, set(hidden) | (set(cache.extra) & set(cache.sent)))
-    for gone in set(cache.sent) - set(hidden) - set(cache.extra):
+    updated = cache.send(sim, set(hidden) | (set(cache.extra) & set(cache.sent) & set(present)))
+    for gone in set(cache.sent) - set(hidden) - (set(cache.extra) & set(present)):
         del cache.sent[gone]
     return updated

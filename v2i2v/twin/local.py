@@ -156,7 +156,8 @@ class LocalTwin:
         if self.fused is not None and len(self.fused):
             self.broadcast.send(now, "rsu", "*", self.fused)
         if hdv_ids:
-            apply_ignore_ids(sim, hidden_foes([index[h] for h in hdv_ids], users, views.hdv), self.ignore_ids)
+            apply_ignore_ids(sim, hidden_foes([index[h] for h in hdv_ids], users, views.hdv), self.ignore_ids,
+                             users.ids)
 
     def onboard_view(self, cav_id: str, with_rsu: bool = False) -> RoadUsers:
         """What CAV ``cav_id``'s onboard stack sees: its own detections, plus the RSU's broadcast if ``with_rsu``."""
