@@ -3,10 +3,11 @@
 A run is written into a work folder beside its output folder
 (``<out>/../.<name>.partial``) and moved into ``out`` when it closes, so a run
 that fails or is killed never leaves a half-written run where the next one
-goes (a failed run's finished passages stay in the work folder, with its error). Passages and events are journaled line by line (``*.jsonl``, flushed as
+goes. Passages and events are journaled line by line (``*.jsonl``, flushed as
 they complete) and the Parquet files are rewritten from the journal every few
 passages and when the run ends, so a run stopped with Ctrl-C or SIGTERM keeps
-every finished passage (and a hard kill leaves the journal in the work folder).
+every finished passage, a hard kill leaves the journal in the work folder, and
+a run that fails keeps its finished passages there, with its traceback.
 
 An output folder holds a finished run when it has a ``summary.json`` that is not
 marked interrupted; only such a run needs ``overwrite`` to be replaced. A run

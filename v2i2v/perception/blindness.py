@@ -81,7 +81,8 @@ def apply_ignore_ids(sim, hidden: Mapping[str, Sequence[str]], cache: IgnoreIdsC
     update and this refresh) and is forgotten. Returns the ids updated.
     """
     cache.hidden = {vid: frozenset(ids) for vid, ids in hidden.items()}
-    updated = cache.send(sim, set(hidden) | (set(cache.extra) & set(cache.sent) & set(present)))
-    for gone in set(cache.sent) - set(hidden) - (set(cache.extra) & set(present)):
+    released = set(cache.extra).intersection(present)  # released drivers still in the simulation
+    updated = cache.send(sim, set(hidden) | (released & set(cache.sent)))
+    for gone in set(cache.sent) - set(hidden) - released:
         del cache.sent[gone]
     return updated
