@@ -1,9 +1,11 @@
-"""The offline-data commands of the ``v2i2v`` CLI: ``record`` and ``transitions``.
+"""The offline-data commands of the ``v2i2v`` CLI: ``record``, ``transitions`` and ``demonstrate``.
 
 ``register(app)`` adds them to the main Typer app (:mod:`v2i2v.cli`). ``record`` writes an inD
 recording and, by default, the transitions the trainer reads (``transitions.npz``) into
 ``--out``; ``transitions`` (re)builds them for any folder of inD recordings, a real one
-included (``--site`` with a net that covers it, ``--mirror`` for right-hand traffic).
+included (``--site`` with a net that covers it, ``--mirror`` for right-hand traffic);
+``demonstrate`` writes transitions of a baseline controller driving the env's episodes
+(:mod:`v2i2v.learn.data.demonstrate`).
 """
 
 from __future__ import annotations
@@ -77,7 +79,87 @@ def _build(data: Path, site: Any, mapping: Any, rebuild: bool, console: Any, tim
 
 
 def register(app: typer.Typer) -> None:
-    """Add ``record`` and ``transitions`` to ``app``."""
+    """Add ``record``, ``transitions`` and ``demonstrate`` to ``app``."""
+
+    @app.command()
+    def demonstrate(
+        ctx: typer.Context,
+        site: str = typer.Option("campus", "--site", help="Bundled site name or a site folder."),
+        controller: str = typer.Option("rsu-fcfs", "--controller", help="The demonstrator: a controller that "
+                                       "takes over the CAVs in the RSU zone."),
+        episodes: int = typer.Option(150, "--episodes", help="Env episodes it drives (N CAVs ~ U{1..N_max} each)."),
+        seed: int = typer.Option(1000, "--seed", help="Seed of the first episode (then seed+1, ...); the "
+                                 "default keeps clear of evaluation episodes seeded from 0."),
+        out: Optional[Path] = typer.Option(None, "--out", help="Data folder (default data/<site>-<controller>); "
+                                           "its transitions.npz is what `v2i2v train offline --data` reads."),
+        learner: Optional[Path] = typer.Option(None, "--learner", help="DAgger: this checkpoint's actor drives "
+                                               "(its mean action) and the controller only labels each decision."),
+        overwrite: bool = typer.Option(False, "--overwrite", help="Replace transitions.npz already in --out."),
+    ) -> None:
+        """Let a baseline controller drive the learning env's episodes and write its commands as offline transitions."""
+        from rich.console import Console
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+        from v2i2v.cli import check_numbers, fail
+        from v2i2v.config import ConfigError
+        from v2i2v.controllers import controller_class
+        from v2i2v.learn.data.dataset import TRANSITIONS_FILE
+        from v2i2v.learn.data.demonstrate import demonstrate as run_demonstrations
+        from v2i2v.sim.simulation import MAX_SEED
+        from v2i2v.sites.site import load_site
+
+        console = Console()
+        check_numbers(ctx)
+        try:
+            loaded = load_site(site)
+            controller_class(controller)
+            if episodes < 1:
+                raise ValueError(f"--episodes must be at least 1, got {episodes}")
+            if not 0 <= seed <= MAX_SEED - episodes:
+                raise ValueError(f"--seed must be in 0..{MAX_SEED - episodes}, got {seed}")
+            act, env_config = None, None
+            if learner is not None:
+                import torch
+
+                from v2i2v.env.config import EnvConfig
+                from v2i2v.learn.normalized import actor_driver
+
+                torch.set_num_threads(1)  # one episode at a time: more threads only contend
+                act, needs = actor_driver(learner)
+                env_config = EnvConfig(observation=needs.observation, accel_mapping=needs.accel_mapping)
+        except (ConfigError, ValueError, FileNotFoundError) as exc:
+            fail(str(exc))
+            return
+        out = out if out is not None else Path("data") / f"{loaded.name}-{controller}"
+        target = out / TRANSITIONS_FILE
+        if out.exists() and not out.is_dir():
+            fail(f"--out {out} is a file, not a folder")
+        if target.exists() and not overwrite:
+            fail(f"{target} exists: pass --overwrite to replace it")
+        start = time.perf_counter()
+        with Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn("episodes"),
+                      TextColumn("{task.fields[transitions]} transitions, success {task.fields[success]}"),
+                      TimeElapsedColumn(), TimeRemainingColumn(), console=console) as progress:
+            task = progress.add_task(f"{controller} on {loaded.name}", total=episodes, transitions=0, success="-")
+
+            def on_episode(k: int, report: Any) -> None:
+                progress.update(task, completed=k + 1, transitions=report.transitions,
+                                success=f"{report.successes / report.episodes:.2f}")
+
+            try:
+                transitions, report = run_demonstrations(str(loaded.folder), controller, episodes, seed,
+                                                         env_config=env_config, on_episode=on_episode, learner=act)
+            except (ConfigError, ValueError) as exc:
+                fail(str(exc))
+                return
+        transitions.save(target)
+        s = report.summary()
+        console.print(f"{s['transitions']} transitions ({s['labelled_rows'] / max(s['transitions'], 1):.1f} labelled "
+                      f"CAVs each) from {s['episodes']} episodes (mean {s['mean_cavs']:.1f} CAVs; the "
+                      f"{'learner' if learner else 'demonstrator'} got every CAV through in {100 * s['success_rate']:.0f} %); "
+                      f"{s['unlabelled_decisions']} agent "
+                      f"decisions without a command; {time.perf_counter() - start:.0f} s")
+        console.print(f"transitions: {target}")
 
     @app.command()
     def record(

@@ -130,7 +130,10 @@ def evaluate_offline(
     reference: str = typer.Option("random", "--reference", help="Reference policy (0 %): random (uniform actions, D4RL's) or zero."),
 ) -> None:
     """The normalized return, D4RL's score: 100 (R_policy - R_ref) / (R_demonstrators - R_ref) [%]."""
+    import torch
     from rich.console import Console
+
+    torch.set_num_threads(1)  # one episode at a time: on this 2-core machine more threads made each ~10x slower
 
     try:
         transitions = load_transitions(data, site)

@@ -42,7 +42,7 @@ from v2i2v.env.reward import RewardConfig, pair_ttcs, reward_terms
 from v2i2v.learn.data.ind import Recording, Track
 from v2i2v.learn.data.maneuver import ManeuverConfig, maneuver_of
 from v2i2v.learn.data.mapping import edges_of
-from v2i2v.learn.data.transitions import ALL_ARRAYS, MANEUVERS, Transitions
+from v2i2v.learn.data.transitions import ALL_ARRAYS, MANEUVERS, Transitions, stacked
 from v2i2v.metrics.geometry import pairwise_gap
 from v2i2v.sites.site import Route, Site
 from v2i2v.world import RoadUsers, footprints
@@ -367,19 +367,10 @@ def replay(recording: Recording, site: Site, config: ReplayConfig = ReplayConfig
     if on_progress is not None:
         on_progress(2 * len(egos), 2 * len(egos))
     report.labelled_rows = labelled
-    stack = lambda name, shape, dtype: (np.stack(out[name]).astype(dtype) if out[name]  # noqa: E731
-                                        else np.zeros(shape, dtype=dtype))
-    transitions = Transitions(
-        tokens=stack("tokens", (0, E, F), np.float32), mask=stack("mask", (0, E), bool),
-        action=stack("action", (0, 2), np.float32), reward=np.asarray(out["reward"], dtype=np.float32),
-        next_tokens=stack("next_tokens", (0, E, F), np.float32), next_mask=stack("next_mask", (0, E), bool),
-        done=np.asarray(out["done"], dtype=bool), maneuver=np.asarray(out["maneuver"], dtype=np.int8),
-        track=np.asarray(out["track"], dtype=np.int64),
-        **({"labels": stack("labels", (0, E, 2), np.float32), "label_track": stack("label_track", (0, E), np.int64)}
-           if config.multi_cav else {}),  # single-CAV: the ego's row, as before the row labels
-        meta={"features": [f.name for f in FEATURES], "scales": [float(f.scale) for f in FEATURES],
-              "site": site.name, "source": recording.source, "replay": report.summary()})
-    return transitions, report
+    meta = {"features": [f.name for f in FEATURES], "scales": [float(f.scale) for f in FEATURES],
+            "site": site.name, "source": recording.source, "replay": report.summary()}
+    # single-CAV: the ego's row, as before the row labels
+    return stacked(out, E, F, meta, row_labels=config.multi_cav), report
 
 
 def _plan(track: Track, recording: Recording, site: Site, codec: Codec, config: ReplayConfig, scenes: _Scenes,

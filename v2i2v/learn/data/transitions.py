@@ -164,3 +164,23 @@ class Transitions:
         if meta.get("fingerprint") not in (None, out.fingerprint):
             raise ValueError(f"{path}: arrays do not match the fingerprint in the file (corrupted?)")
         return out
+
+
+def stacked(rows: dict[str, list], max_entities: int, n_features: int, meta: dict[str, Any],
+            row_labels: bool) -> Transitions:
+    """Transitions from one list per array (:data:`ALL_ARRAYS`) of per-transition values; the row
+    labels only if ``row_labels``."""
+    E, F = max_entities, n_features
+
+    def stack(name: str, shape: tuple[int, ...], dtype: Any) -> np.ndarray:
+        return np.stack(rows[name]).astype(dtype) if rows[name] else np.zeros(shape, dtype=dtype)
+
+    return Transitions(
+        tokens=stack("tokens", (0, E, F), np.float32), mask=stack("mask", (0, E), bool),
+        action=stack("action", (0, 2), np.float32), reward=np.asarray(rows["reward"], dtype=np.float32),
+        next_tokens=stack("next_tokens", (0, E, F), np.float32), next_mask=stack("next_mask", (0, E), bool),
+        done=np.asarray(rows["done"], dtype=bool), maneuver=np.asarray(rows["maneuver"], dtype=np.int8),
+        track=np.asarray(rows["track"], dtype=np.int64),
+        **({"labels": stack("labels", (0, E, 2), np.float32), "label_track": stack("label_track", (0, E), np.int64)}
+           if row_labels else {}),
+        meta=meta)
