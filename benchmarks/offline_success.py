@@ -15,6 +15,7 @@ seeds its episodes from 1000 by default, clear of these.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 
 
@@ -37,7 +38,7 @@ def success_by_n(site: str, driver: str, seeds: int, cavs: list[int]) -> tuple[d
         from v2i2v.learn.normalized import actor_driver
 
         act, needs = actor_driver(driver)
-        env_config = EnvConfig(observation=needs.observation, accel_mapping=needs.accel_mapping)
+        env_config = dataclasses.replace(needs, n_cavs=None)  # the checkpoint's codec, N as asked
     env = V2IParallelEnv(site, env_config, controller=controller)
     rates, reasons = {}, {}
     try:
@@ -47,7 +48,7 @@ def success_by_n(site: str, driver: str, seeds: int, cavs: list[int]) -> tuple[d
                 obs, _ = env.reset(seed=s, options={"n_cavs": n})
                 while env.agents:
                     obs, *_ = env.step({v: (act(obs[v]) if act else None) for v in list(env.agents)})
-                ok += int(not env.collided and not env.truncated and env.through >= set(env.episode_cavs))
+                ok += int(env.succeeded)
                 reasons[str(env.end_reason)] = reasons.get(str(env.end_reason), 0) + 1
             rates[n] = ok / seeds
     finally:

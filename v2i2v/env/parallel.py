@@ -227,6 +227,11 @@ class V2IParallelEnv(ParallelEnv):
     def close(self) -> None:
         self.cosim.close()
 
+    @property
+    def succeeded(self) -> bool:
+        """The episode is over with every CAV through, no collision and no time limit (the reward's success)."""
+        return self.over and not self.truncated and not self.collided and self.through >= set(self.episode_cavs)
+
     # -- one decision ------------------------------------------------------------------------
 
     def step(self, actions: dict[str, Any]):
@@ -286,7 +291,7 @@ class V2IParallelEnv(ParallelEnv):
                 advanced.append(self.prev_to_go.get(vid, 0.0))
         self.prev_to_go.update(to_go)
         rcfg = self.config.reward
-        success = self.over and not self.truncated and not self.collided and self.through >= set(self.episode_cavs)
+        success = self.succeeded
         self.last_terms = reward_terms(
             rcfg, success=success, advanced_m=advanced,
             pair_ttc=pair_ttcs(self.last.users, acting, rcfg.safety_radius_m, rcfg.eps, rcfg.relative_speed),

@@ -119,14 +119,15 @@ def register(app: typer.Typer) -> None:
                 raise ValueError(f"--seed must be in 0..{MAX_SEED - episodes}, got {seed}")
             act, env_config = None, None
             if learner is not None:
+                import dataclasses
+
                 import torch
 
-                from v2i2v.env.config import EnvConfig
                 from v2i2v.learn.normalized import actor_driver
 
                 torch.set_num_threads(1)  # one episode at a time: more threads only contend
                 act, needs = actor_driver(learner)
-                env_config = EnvConfig(observation=needs.observation, accel_mapping=needs.accel_mapping)
+                env_config = dataclasses.replace(needs, n_cavs=None)  # the checkpoint's codec, N ~ U{1..N_max}
         except (ConfigError, ValueError, FileNotFoundError) as exc:
             fail(str(exc))
             return

@@ -170,11 +170,10 @@ def demonstrate(site: str | Path, controller: str = "rsu-fcfs", episodes: int = 
                         continue
                     tokens, mask, row_labels, row_tracks = _ego_first(obs[v], labels)
                     tokens2, mask2, _, _ = _ego_first(nxt[v], {})
-                    maneuver = env.placements[v].route.maneuver
                     for name, value in (("tokens", tokens), ("mask", mask), ("action", actions[v]),
                                         ("reward", rewards[v] + smooth), ("next_tokens", tokens2),
                                         ("next_mask", mask2), ("done", terminations[v] or truncations[v]),
-                                        ("maneuver", MANEUVERS.index(maneuver) if maneuver in MANEUVERS else 1),
+                                        ("maneuver", MANEUVERS.index(env.placements[v].route.maneuver)),
                                         ("track", track[v]), ("labels", row_labels), ("label_track", row_tracks)):
                         out[name].append(value)
                     report.labelled_rows += int((row_tracks >= 0).sum())
@@ -183,7 +182,7 @@ def demonstrate(site: str | Path, controller: str = "rsu-fcfs", episodes: int = 
             report.episodes += 1
             reason = str(env.end_reason)
             report.end_reasons[reason] = report.end_reasons.get(reason, 0) + 1
-            report.successes += int(not env.collided and not env.truncated and env.through >= set(env.episode_cavs))
+            report.successes += int(env.succeeded)
             if on_episode is not None:
                 on_episode(k, report)
     finally:
